@@ -1,0 +1,21 @@
+"""The body: the parametric humanoid, its joint table, forward kinematics, postures, URDF."""
+from .joints import JointSpec
+from .kinematics import (
+    capsules_in_world,
+    eye2world,
+    fingertip_in_world,
+    forward_kinematics,
+    forward_kinematics_batch,
+    point_in_world,
+    shoulder2world,
+    wrist_in_world,
+)
+from .model import ArmChain, BodyModel, BodyState, Capsule, build_humanoid
+from .postures import place, posture, root_height
+
+__all__ = [
+    "ArmChain", "BodyModel", "BodyState", "Capsule", "JointSpec", "build_humanoid",
+    "capsules_in_world", "eye2world", "fingertip_in_world", "forward_kinematics",
+    "forward_kinematics_batch", "place", "point_in_world", "posture", "root_height",
+    "shoulder2world", "wrist_in_world",
+]

@@ -1,0 +1,131 @@
+"""Forward kinematics of the whole body (numba), and the frames built from it.
+
+``frames2world`` is an (n_frames, 4, 4) array: ``frames2world[k]`` maps points in frame ``k`` to
+the world. Frame ``k + 1`` is the child of joint ``k``; frame 0 is the pelvis.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..validate import check_finite_array, check_transform
+from .model import SIDES, BodyModel, check_q
+
+
+@numba.njit(cache=True, fastmath=False)
+def _fk_kernel(parent, origin, axis, q, root2world, out):
+    out[0] = root2world
+    for j in range(q.shape[0]):
+        P = out[parent[j]]
+        ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
+        c = np.cos(q[j])
+        s = np.sin(q[j])
+        t = 1.0 - c
+        # Rodrigues rotation matrix of the joint
+        r00 = c + ax * ax * t
+        r01 = ax * ay * t - az * s
+        r02 = ax * az * t + ay * s
+        r10 = ay * ax * t + az * s
+        r11 = c + ay * ay * t
+        r12 = ay * az * t - ax * s
+        r20 = az * ax * t - ay * s
+        r21 = az * ay * t + ax * s
+        r22 = c + az * az * t
+        ox, oy, oz = origin[j, 0], origin[j, 1], origin[j, 2]
+        C = out[j + 1]
+        for i in range(3):
+            p0, p1, p2 = P[i, 0], P[i, 1], P[i, 2]
+            C[i, 0] = p0 * r00 + p1 * r10 + p2 * r20
+            C[i, 1] = p0 * r01 + p1 * r11 + p2 * r21
+            C[i, 2] = p0 * r02 + p1 * r12 + p2 * r22
+            C[i, 3] = p0 * ox + p1 * oy + p2 * oz + P[i, 3]
+        C[3, 0] = 0.0
+        C[3, 1] = 0.0
+        C[3, 2] = 0.0
+        C[3, 3] = 1.0
+
+
+@numba.njit(cache=True)
+def _fk_batch_kernel(parent, origin, axis, Q, roots, out):
+    for b in range(Q.shape[0]):
+        _fk_kernel(parent, origin, axis, Q[b], roots[b], out[b])
+
+
+def forward_kinematics(model: BodyModel, q, root2world=None, out=None) -> np.ndarray:
+    """World transforms of every frame for joint angles ``q`` (n_dof,) rad.
+
+    Returns ``frames2world`` (n_frames, 4, 4) float64; ``out`` may be a preallocated array.
+    """
+    q = check_q(model, q)
+    root2world = np.eye(4) if root2world is None else check_transform("root2world", root2world)
+    if out is None:
+        out = np.empty((model.n_frames, 4, 4))
+    _fk_kernel(model.joint_parent, model.joint_origin, model.joint_axis, q, root2world, out)
+    return out
+
+
+def forward_kinematics_batch(model: BodyModel, Q, roots2world, out=None) -> np.ndarray:
+    """Batched FK: ``Q`` (n, n_dof), ``roots2world`` (n, 4, 4) -> (n, n_frames, 4, 4)."""
+    Q = check_finite_array("Q", Q, (-1, model.n_dof))
+    roots = check_finite_array("roots2world", roots2world, (Q.shape[0], 4, 4))
+    if out is None:
+        out = np.empty((Q.shape[0], model.n_frames, 4, 4))
+    _fk_batch_kernel(model.joint_parent, model.joint_origin, model.joint_axis, Q, roots, out)
+    return out
+
+
+def eye2world(model: BodyModel, frames2world: np.ndarray) -> np.ndarray:
+    """The cyclopean view frame: midway between the eyes, oriented by the mean of the two eyes.
+
+    The eyes are driven together by the gaze controller (same yaw and pitch, no vergence), so the
+    mean rotation is either eye's rotation; position is the midpoint of the two eye centres.
+    """
+    r = frames2world[model.segments["eye_r"]]
+    l = frames2world[model.segments["eye_l"]]
+    T = r.copy()
+    T[:3, 3] = 0.5 * (r[:3, 3] + l[:3, 3])
+    if not np.allclose(r[:3, :3], l[:3, :3], atol=1e-9):
+        # vergence or unequal eye angles: average the rotations and re-orthonormalise
+        M = r[:3, :3] + l[:3, :3]
+        U, _, Vt = np.linalg.svd(M)
+        T[:3, :3] = U @ Vt
+    return T
+
+
+def shoulder2world(model: BodyModel, frames2world: np.ndarray, side: str) -> np.ndarray:
+    """The shoulder frame of one arm: chest axes at the shoulder joint centre."""
+    if side not in SIDES:
+        raise ValueError(f"side must be 'right' or 'left', got {side!r}")
+    chest2world = frames2world[model.segments["chest"]]
+    T = chest2world.copy()
+    T[:3, 3] = chest2world[:3, :3] @ model.shoulder_in_chest(side) + chest2world[:3, 3]
+    return T
+
+
+def point_in_world(model: BodyModel, frames2world: np.ndarray, segment: str, p_in_segment=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """A point fixed in a segment (or joint frame), mapped to the world."""
+    T = frames2world[model.frame(segment)]
+    return T[:3, :3] @ np.asarray(p_in_segment, dtype=np.float64) + T[:3, 3]
+
+
+def wrist_in_world(model: BodyModel, frames2world: np.ndarray, side: str) -> np.ndarray:
+    return point_in_world(model, frames2world, "hand_r" if side == "right" else "hand_l")
+
+
+def fingertip_in_world(model: BodyModel, frames2world: np.ndarray, side: str) -> np.ndarray:
+    seg = "hand_r" if side == "right" else "hand_l"
+    return point_in_world(model, frames2world, seg, (0.0, 0.0, -model.dims["hand"]))
+
+
+def capsules_in_world(model: BodyModel, frames2world: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """End points (n_caps, 3) x2 and radii (n_caps,) of every capsule, in the world."""
+    n = len(model.capsules)
+    P0 = np.empty((n, 3))
+    P1 = np.empty((n, 3))
+    rad = np.empty(n)
+    for i, c in enumerate(model.capsules):
+        T = frames2world[c.frame]
+        P0[i] = T[:3, :3] @ np.asarray(c.p0) + T[:3, 3]
+        P1[i] = T[:3, :3] @ np.asarray(c.p1) + T[:3, 3]
+        rad[i] = c.radius
+    return P0, P1, rad
