@@ -12,10 +12,11 @@ from .kinematics import (
 )
 from .model import ArmChain, BodyModel, BodyState, Capsule, build_humanoid
 from .postures import place, posture, root_height
+from .urdf import to_urdf, write_urdf
 
 __all__ = [
     "ArmChain", "BodyModel", "BodyState", "Capsule", "JointSpec", "build_humanoid",
     "capsules_in_world", "eye2world", "fingertip_in_world", "forward_kinematics",
     "forward_kinematics_batch", "place", "point_in_world", "posture", "root_height",
-    "shoulder2world", "wrist_in_world",
+    "shoulder2world", "wrist_in_world", "to_urdf", "write_urdf",
 ]
