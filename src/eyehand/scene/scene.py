@@ -1,0 +1,295 @@
+"""The scene: objects with unique ids, names, shapes and poses that change at any time.
+
+State is kept packed for the renderers: one float64 (N, 4, 4) array of poses in slot order and,
+rebuilt lazily after an add or remove, concatenated local-frame triangles. ``set_poses`` writes
+a batch of poses straight into the packed array, which is what the world loop does every tick
+for the body segments of all agents.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Iterable
+
+import numpy as np
+
+from ..validate import check_transform
+from . import shapes
+from .codec import MAX_ID
+from .shapes import Tessellation
+
+
+@dataclass(eq=False)
+class SceneObject:
+    """One object. Geometry is fixed; the pose lives in the scene (``object2world``).
+
+    Attributes
+    ----------
+    object_id : int
+        Unique, 1..MAX_ID (0 is the background).
+    name : str
+        Unique in the scene.
+    shape : str
+        ``"box"``, ``"sphere"``, ``"cylinder"``, ``"capsule"`` or ``"mesh"``.
+    params : dict
+        Shape parameters (metres): extents, radius, height, p0/p1, source.
+    mesh : Tessellation
+        Triangles in the object frame.
+    owner : tuple or None
+        ``(agent_name, segment_name)`` for a body segment, else None.
+    """
+
+    object_id: int
+    name: str
+    shape: str
+    params: dict
+    mesh: Tessellation
+    owner: tuple | None = None
+    _scene: Any = field(default=None, repr=False)
+
+    @property
+    def object2world(self) -> np.ndarray:
+        """Current pose (4, 4) float64 (a copy)."""
+        return self._scene.pose(self.object_id)
+
+
+class Scene:
+    """A set of objects with unique ids (1..MAX_ID) and poses.
+
+    Examples
+    --------
+    >>> scene = Scene()
+    >>> glass = scene.add_cylinder(0.035, 0.12, transform(t=(0, 0.5, 0.8)), name="glass")
+    """
+
+    def __init__(self) -> None:
+        self._objects: dict[int, SceneObject] = {}
+        self._names: dict[str, int] = {}
+        self._order: list[int] = []  # slot -> id
+        self._slot: dict[int, int] = {}
+        self._poses = np.zeros((0, 4, 4))
+        self._slot_lut = np.full(1, -1, dtype=np.int64)  # id -> slot for batch updates
+        self._packed: dict | None = None
+        self.geometry_version = 0
+        """Incremented on every add or remove (renderers cache packed geometry on it)."""
+
+    # ---------------------------------------------------------------- adding and removing
+    def _next_id(self) -> int:
+        nxt = (max(self._objects) + 1) if self._objects else 1
+        if nxt > MAX_ID:
+            raise ValueError(f"no free object id: the next id {nxt} exceeds the codec's MAX_ID "
+                             f"{MAX_ID}; pass object_id explicitly or remove objects")
+        return nxt
+
+    def _add(self, shape: str, params: dict, tess: Tessellation, object2world, name, object_id,
+             owner) -> int:
+        if object_id is None:
+            oid = self._next_id()
+        else:
+            if isinstance(object_id, bool) or not isinstance(object_id, (int, np.integer)):
+                raise ValueError(f"object_id must be an integer, got {object_id!r}")
+            oid = int(object_id)
+            if oid <= 0 or oid > MAX_ID:
+                raise ValueError(f"object_id must be in 1..{MAX_ID} (0 is the background), "
+                                 f"got {oid}")
+            if oid in self._objects:
+                raise ValueError(f"object_id {oid} is already used by {self._objects[oid].name!r}")
+        T = np.eye(4) if object2world is None else check_transform("object2world", object2world)
+        nm = f"{shape}_{oid}" if name is None else str(name)
+        if nm in self._names:
+            raise ValueError(f"name {nm!r} is already used by object {self._names[nm]}")
+        if owner is not None:
+            owner = tuple(owner)
+        obj = SceneObject(oid, nm, shape, params, tess, owner, self)
+        self._objects[oid] = obj
+        self._names[nm] = oid
+        self._slot[oid] = len(self._order)
+        self._order.append(oid)
+        self._poses = np.concatenate([self._poses, T[None]], axis=0)
+        self._changed()
+        return oid
+
+    def add_box(self, extents, object2world=None, *, name=None, object_id=None, owner=None) -> int:
+        """Box with ``extents`` (3,) metres, centred on the object origin. Returns the id."""
+        t = shapes.box(extents)
+        return self._add("box", {"extents": tuple(map(float, np.asarray(extents)))}, t,
+                         object2world, name, object_id, owner)
+
+    def add_sphere(self, radius, object2world=None, *, name=None, object_id=None,
+                   owner=None) -> int:
+        """Sphere (icosphere, 80 triangles) centred on the object origin. Returns the id."""
+        t = shapes.sphere(radius)
+        return self._add("sphere", {"radius": float(radius)}, t, object2world, name, object_id,
+                         owner)
+
+    def add_cylinder(self, radius, height, object2world=None, *, name=None, object_id=None,
+                     owner=None) -> int:
+        """Cylinder along local z, centred on the object origin. Returns the id."""
+        t = shapes.cylinder(radius, height)
+        return self._add("cylinder", {"radius": float(radius), "height": float(height)}, t,
+                         object2world, name, object_id, owner)
+
+    def add_capsule(self, p0, p1, radius, object2world=None, *, name=None, object_id=None,
+                    owner=None) -> int:
+        """Capsule between ``p0`` and ``p1`` (3,) in the object frame. Returns the id.
+
+        A body segment is added with its link frame as the object frame (p0, p1 from the body
+        model) and ``owner=(agent_name, segment_name)``; ``set_poses`` then moves it by FK.
+        """
+        t = shapes.capsule(p0, p1, radius)
+        params = {"p0": tuple(map(float, p0)), "p1": tuple(map(float, p1)), "radius": float(radius)}
+        return self._add("capsule", params, t, object2world, name, object_id, owner)
+
+    def add_mesh(self, source, object2world=None, *, name=None, object_id=None,
+                 owner=None) -> int:
+        """Triangle mesh from a path (OBJ, STL, PLY, glTF) or a ``trimesh.Trimesh``."""
+        t = shapes.mesh(source)
+        src = source if isinstance(source, str) else type(source).__name__
+        return self._add("mesh", {"source": str(src)}, t, object2world, name, object_id, owner)
+
+    def remove(self, object_id: int) -> None:
+        """Remove an object (it disappears from every later rendering)."""
+        oid = self._check_id(object_id)
+        obj = self._objects.pop(oid)
+        del self._names[obj.name]
+        slot = self._slot.pop(oid)
+        self._order.pop(slot)
+        self._poses = np.delete(self._poses, slot, axis=0)
+        self._slot = {i: s for s, i in enumerate(self._order)}
+        self._changed()
+
+    def _changed(self) -> None:
+        self._packed = None
+        self.geometry_version += 1
+        top = max(self._objects) if self._objects else 0
+        lut = np.full(top + 1, -1, dtype=np.int64)
+        if self._order:
+            lut[np.asarray(self._order)] = np.arange(len(self._order))
+        self._slot_lut = lut
+
+    # ---------------------------------------------------------------- poses
+    def _check_id(self, object_id) -> int:
+        try:
+            oid = int(object_id)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"object_id must be an integer, got {object_id!r}") from exc
+        if oid not in self._objects:
+            raise ValueError(f"object_id {object_id!r} is not in the scene")
+        return oid
+
+    def set_pose(self, object_id: int, object2world) -> None:
+        """Set one object's pose (4, 4) rigid transform."""
+        oid = self._check_id(object_id)
+        self._poses[self._slot[oid]] = check_transform("object2world", object2world)
+
+    def set_poses(self, ids, object2world) -> None:
+        """Batch pose update: ``ids`` (n,) ints, ``object2world`` (n, 4, 4) float64.
+
+        Vectorised (no per-object Python work): validates finiteness and rigidity of the whole
+        batch, then scatters into the packed pose array.
+        """
+        idx = np.asarray(ids)
+        if idx.ndim != 1 or idx.dtype.kind not in "iu":
+            raise ValueError(f"ids must be a 1-D integer array, got {idx.dtype} {idx.shape}")
+        T = np.asarray(object2world, dtype=np.float64)
+        if T.shape != (len(idx), 4, 4):
+            raise ValueError(f"object2world must have shape ({len(idx)}, 4, 4), got {T.shape}")
+        if not np.all(np.isfinite(T)):
+            bad = np.unique(np.nonzero(~np.isfinite(T))[0])
+            raise ValueError(f"object2world must be finite, got NaN/inf for ids "
+                             f"{idx[bad][:5].tolist()}")
+        R = T[:, :3, :3]
+        err = np.abs(R @ np.swapaxes(R, 1, 2) - np.eye(3)).max(axis=(1, 2)) if len(idx) else []
+        if len(idx) and (np.any(err > 1e-6) or np.any(np.linalg.det(R) < 0.0)
+                         or np.any(np.abs(T[:, 3] - (0, 0, 0, 1)) > 1e-9)):
+            raise ValueError(f"object2world must be rigid transforms; bad for ids "
+                             f"{idx[err > 1e-6][:5].tolist()}")
+        ok = (idx > 0) & (idx < len(self._slot_lut))
+        slots = np.where(ok, self._slot_lut[np.where(ok, idx, 0)], -1)
+        if np.any(slots < 0):
+            raise ValueError(f"ids not in the scene: {idx[slots < 0][:5].tolist()}")
+        self._poses[slots] = T
+
+    def pose(self, object_id: int) -> np.ndarray:
+        """Current ``object2world`` (4, 4) of one object (a copy)."""
+        return self._poses[self._slot[self._check_id(object_id)]].copy()
+
+    # ---------------------------------------------------------------- queries
+    def get(self, object_id: int) -> SceneObject:
+        return self._objects[self._check_id(object_id)]
+
+    def by_name(self, name: str) -> SceneObject:
+        if name not in self._names:
+            raise ValueError(f"no object named {name!r}")
+        return self._objects[self._names[name]]
+
+    def by_owner(self, agent_name: str) -> list[SceneObject]:
+        """Body-segment objects of one agent."""
+        return [o for o in self._objects.values() if o.owner and o.owner[0] == agent_name]
+
+    @property
+    def objects(self) -> list[SceneObject]:
+        """All objects in slot (insertion) order."""
+        return [self._objects[i] for i in self._order]
+
+    @property
+    def ids(self) -> np.ndarray:
+        """(N,) int32 ids in slot order."""
+        return np.asarray(self._order, dtype=np.int32)
+
+    def __len__(self) -> int:
+        return len(self._order)
+
+    def __contains__(self, object_id) -> bool:
+        try:
+            return int(object_id) in self._objects
+        except (TypeError, ValueError):
+            return False
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(N, 4, 4) float64 poses in slot order (the live array: do not write into it)."""
+        return self._poses
+
+    def packed(self) -> dict:
+        """Concatenated geometry for the renderers, rebuilt after an add or remove.
+
+        Keys: ``vertices`` (Nv, 3) float64 object frames; ``faces`` (Nf, 3) int32 global vertex
+        indices; per slot ``v_start``, ``v_count``, ``f_start``, ``f_count`` (N,) int64, ``ids``
+        (N,) int32, ``closed`` (N,) bool, ``center`` (N, 3) float64 object frame, ``radius`` (N,).
+        """
+        if self._packed is None:
+            objs = self.objects
+            vc = np.array([len(o.mesh.vertices) for o in objs], dtype=np.int64)
+            fc = np.array([len(o.mesh.faces) for o in objs], dtype=np.int64)
+            vs = np.concatenate([[0], np.cumsum(vc)[:-1]]).astype(np.int64) if objs else vc
+            fs = np.concatenate([[0], np.cumsum(fc)[:-1]]).astype(np.int64) if objs else fc
+            V = (np.concatenate([o.mesh.vertices for o in objs]) if objs
+                 else np.zeros((0, 3)))
+            F = (np.concatenate([o.mesh.faces + s for o, s in zip(objs, vs)]).astype(np.int32)
+                 if objs else np.zeros((0, 3), np.int32))
+            self._packed = {
+                "vertices": np.ascontiguousarray(V, dtype=np.float64),
+                "faces": np.ascontiguousarray(F),
+                "v_start": vs, "v_count": vc, "f_start": fs, "f_count": fc,
+                "ids": self.ids,
+                "closed": np.array([o.mesh.closed for o in objs], dtype=np.bool_),
+                "center": (np.array([o.mesh.center for o in objs], dtype=np.float64)
+                           if objs else np.zeros((0, 3))),
+                "radius": np.array([o.mesh.radius for o in objs], dtype=np.float64),
+            }
+        return self._packed
+
+    def slot_mask(self, ids: Iterable[int]) -> np.ndarray:
+        """(N,) bool, True for the slots of the given ids (ids not in the scene are ignored)."""
+        m = np.zeros(len(self._order), dtype=np.bool_)
+        for i in ids:
+            s = self._slot.get(int(i))
+            if s is not None:
+                m[s] = True
+        return m
+
+    def world_vertices(self, object_id: int) -> np.ndarray:
+        """(V, 3) vertices of one object in the world frame at its current pose."""
+        obj = self.get(object_id)
+        T = self._poses[self._slot[obj.object_id]]
+        return obj.mesh.vertices @ T[:3, :3].T + T[:3, 3]

@@ -1,0 +1,304 @@
+"""The builtin renderer: a numba triangle rasteriser writing an id image and a depth image.
+
+Rules (identical on every machine, deterministic):
+
+- Screen positions are snapped to fixed point with 8 sub-pixel bits; coverage is decided by
+  integer edge functions evaluated at pixel centres ``(i + 0.5, j + 0.5)`` with the top-left fill
+  rule, so triangles sharing an edge neither leave cracks nor cover a pixel twice.
+- Depth is ``1 / y`` interpolated linearly in screen space (perspective-correct), tested nearest
+  wins; the depth written is the view-axis distance ``y`` in metres (float32). Background pixels
+  keep id 0 and depth ``+inf``.
+- Objects whose bounding sphere is outside the frustum are skipped; objects whose sphere is fully
+  inside skip all per-triangle clipping tests. Back faces of closed (watertight) meshes are
+  culled. Triangles crossing the near plane (or a guard band 8x the image around it) are clipped
+  in view space (Sutherland-Hodgman), not dropped. Pixels beyond ``far`` are discarded.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+SUB_BITS = 8
+SUB = 1 << SUB_BITS
+GUARD = 8.0  # guard band, in half-image widths beyond the image centre
+
+# outcode bits
+_NEAR = 1
+_GX_P = 2
+_GX_N = 4
+_GZ_P = 8
+_GZ_N = 16
+_CLIPMASK = 31
+_X_P = 32
+_X_N = 64
+_Z_P = 128
+_Z_N = 256
+_FAR = 512
+_REJECTMASK = _NEAR | _X_P | _X_N | _Z_P | _Z_N | _FAR
+
+
+@numba.njit(cache=True, inline="always")
+def _outcode(x, y, z, near, far, tx, tz, gx, gz):
+    c = 0
+    if y < near:
+        c |= 1
+    if y > far:
+        c |= 512
+    if x > tx * y:
+        c |= 32
+    if x < -tx * y:
+        c |= 64
+    if z > tz * y:
+        c |= 128
+    if z < -tz * y:
+        c |= 256
+    if x > gx * y:
+        c |= 2
+    if x < -gx * y:
+        c |= 4
+    if z > gz * y:
+        c |= 8
+    if z < -gz * y:
+        c |= 16
+    return c
+
+
+@numba.njit(cache=True)
+def _raster_tri(X0, Y0, iy0, X1, Y1, iy1, X2, Y2, iy2, cull, oid, W, H, ids, izbuf, depth,
+                iz_far, iz_near):
+    """Rasterise one projected triangle (fixed-point screen coords, 1/y per vertex)."""
+    area = (X1 - X0) * (Y2 - Y0) - (Y1 - Y0) * (X2 - X0)
+    if area == 0:
+        return
+    if area > 0:
+        # front faces of an outward-wound mesh project with negative area (v points down)
+        if cull:
+            return
+        X1, Y1, iy1, X2, Y2, iy2 = X2, Y2, iy2, X1, Y1, iy1
+    else:
+        area = -area
+    # now (0, 1, 2) has negative signed area (front-facing in v-down) and ``area`` is |area|
+    xmin = min(X0, X1, X2)
+    xmax = max(X0, X1, X2)
+    ymin = min(Y0, Y1, Y2)
+    ymax = max(Y0, Y1, Y2)
+    half = SUB >> 1
+    i0 = (xmin - half + SUB - 1) >> SUB_BITS
+    i1 = (xmax - half) >> SUB_BITS
+    j0 = (ymin - half + SUB - 1) >> SUB_BITS
+    j1 = (ymax - half) >> SUB_BITS
+    if i0 < 0:
+        i0 = 0
+    if j0 < 0:
+        j0 = 0
+    if i1 > W - 1:
+        i1 = W - 1
+    if j1 > H - 1:
+        j1 = H - 1
+    if i0 > i1 or j0 > j1:
+        return
+    # edge function E_ab(p) = (b - a) x (p - a) is negative inside a negative-area triangle;
+    # use E'_ab = -E_ab so that the interior is positive.
+    # edge 0: v1 -> v2 (opposite v0), edge 1: v2 -> v0, edge 2: v0 -> v1
+    dx0 = X2 - X1
+    dy0 = Y2 - Y1
+    dx1 = X0 - X2
+    dy1 = Y0 - Y2
+    dx2 = X1 - X0
+    dy2 = Y1 - Y0
+    # interior: -(dx*(py - ay) - dy*(px - ax)) > 0. Gradient of E' = (dy, -dx).
+    # top-left rule (v down): left edge has interior to the +u side -> dy > 0;
+    # top edge is horizontal with the interior below (+v) -> dy == 0 and -dx > 0.
+    b0 = 0 if (dy0 > 0 or (dy0 == 0 and dx0 < 0)) else 1
+    b1 = 0 if (dy1 > 0 or (dy1 == 0 and dx1 < 0)) else 1
+    b2 = 0 if (dy2 > 0 or (dy2 == 0 and dx2 < 0)) else 1
+    px = (i0 << SUB_BITS) + half
+    py = (j0 << SUB_BITS) + half
+    r0 = dy0 * (px - X1) - dx0 * (py - Y1) - b0
+    r1 = dy1 * (px - X2) - dx1 * (py - Y2) - b1
+    r2 = dy2 * (px - X0) - dx2 * (py - Y0) - b2
+    sx0 = dy0 * SUB
+    sx1 = dy1 * SUB
+    sx2 = dy2 * SUB
+    sy0 = -dx0 * SUB
+    sy1 = -dx1 * SUB
+    sy2 = -dx2 * SUB
+    inv_area = 1.0 / area
+    # 1/y plane: w_k = (E'_k + b_k) / area
+    c0 = iy0 * inv_area
+    c1 = iy1 * inv_area
+    c2 = iy2 * inv_area
+    k = c0 * b0 + c1 * b1 + c2 * b2
+    for j in range(j0, j1 + 1):
+        e0 = r0
+        e1 = r1
+        e2 = r2
+        for i in range(i0, i1 + 1):
+            if (e0 | e1 | e2) >= 0:
+                iz = c0 * e0 + c1 * e1 + c2 * e2 + k
+                if iz > izbuf[j, i] and iz >= iz_far and iz <= iz_near:
+                    izbuf[j, i] = iz
+                    ids[j, i] = oid
+                    depth[j, i] = 1.0 / iz
+            e0 += sx0
+            e1 += sx1
+            e2 += sx2
+        r0 += sy0
+        r1 += sy1
+        r2 += sy2
+
+
+@numba.njit(cache=True, inline="always")
+def _fix(a):
+    return np.int64(math.floor(a * SUB + 0.5))
+
+
+@numba.njit(cache=True)
+def _clip_plane(src, n, dst, a, b, c, d):
+    """Keep the part of polygon src[:n] (view xyz) with a*x + b*y + c*z + d >= 0."""
+    m = 0
+    for k in range(n):
+        k2 = k + 1 if k + 1 < n else 0
+        sa = a * src[k, 0] + b * src[k, 1] + c * src[k, 2] + d
+        sb = a * src[k2, 0] + b * src[k2, 1] + c * src[k2, 2] + d
+        if sa >= 0.0:
+            dst[m, 0] = src[k, 0]
+            dst[m, 1] = src[k, 1]
+            dst[m, 2] = src[k, 2]
+            m += 1
+        if (sa >= 0.0) != (sb >= 0.0):
+            t = sa / (sa - sb)
+            dst[m, 0] = src[k, 0] + t * (src[k2, 0] - src[k, 0])
+            dst[m, 1] = src[k, 1] + t * (src[k2, 1] - src[k, 1])
+            dst[m, 2] = src[k, 2] + t * (src[k2, 2] - src[k, 2])
+            m += 1
+    return m
+
+
+@numba.njit(cache=True)
+def render_kernel(V, F, v_start, v_count, f_start, f_count, oids, closed, center, radius, poses,
+                  excluded, world2eye, fx, fy, cx, cy, near, far, ids, depth, izbuf, P, XY, IZ,
+                  OC, poly_a, poly_b):
+    """Render all objects into ``ids`` (H, W) int32 and ``depth`` (H, W) float32.
+
+    Scratch: ``izbuf`` (H, W) float64, ``P`` (Nv, 3) float64, ``XY`` (Nv, 2) int64, ``IZ`` (Nv,)
+    float64, ``OC`` (Nv,) int32, ``poly_a``/``poly_b`` (16, 3) float64. Returns the number of
+    objects that survived frustum culling.
+    """
+    H, W = ids.shape
+    for j in range(H):
+        for i in range(W):
+            ids[j, i] = 0
+            depth[j, i] = np.inf
+            izbuf[j, i] = 0.0
+    tx = cx / fx
+    tz = cy / fy
+    gx = tx * GUARD
+    gz = tz * GUARD
+    iz_far = 1.0 / far
+    iz_near = 1.0 / near * (1.0 + 1e-12)
+    nx = 1.0 / math.sqrt(1.0 + tx * tx)
+    nz = 1.0 / math.sqrt(1.0 + tz * tz)
+    M = np.empty((3, 4))
+    drawn = 0
+    for s in range(len(oids)):
+        if excluded[s]:
+            continue
+        # object -> eye
+        for r in range(3):
+            for c in range(4):
+                acc = 0.0
+                for k in range(4):
+                    acc += world2eye[r, k] * poses[s, k, c]
+                M[r, c] = acc
+        ccx = M[0, 0] * center[s, 0] + M[0, 1] * center[s, 1] + M[0, 2] * center[s, 2] + M[0, 3]
+        ccy = M[1, 0] * center[s, 0] + M[1, 1] * center[s, 1] + M[1, 2] * center[s, 2] + M[1, 3]
+        ccz = M[2, 0] * center[s, 0] + M[2, 1] * center[s, 1] + M[2, 2] * center[s, 2] + M[2, 3]
+        rad = radius[s] * 1.000001
+        # signed distances to the frustum planes (positive = outside)
+        dR = (ccx - tx * ccy) * nx
+        dL = (-ccx - tx * ccy) * nx
+        dT = (ccz - tz * ccy) * nz
+        dB = (-ccz - tz * ccy) * nz
+        dN = near - ccy
+        dF = ccy - far
+        if dR > rad or dL > rad or dT > rad or dB > rad or dN > rad or dF > rad:
+            continue
+        drawn += 1
+        inside = (dR < -rad and dL < -rad and dT < -rad and dB < -rad and dN < -rad
+                  and dF < -rad)
+        oid = oids[s]
+        cull = closed[s]
+        v0 = v_start[s]
+        for v in range(v0, v0 + v_count[s]):
+            x = M[0, 0] * V[v, 0] + M[0, 1] * V[v, 1] + M[0, 2] * V[v, 2] + M[0, 3]
+            y = M[1, 0] * V[v, 0] + M[1, 1] * V[v, 1] + M[1, 2] * V[v, 2] + M[1, 3]
+            z = M[2, 0] * V[v, 0] + M[2, 1] * V[v, 1] + M[2, 2] * V[v, 2] + M[2, 3]
+            P[v, 0] = x
+            P[v, 1] = y
+            P[v, 2] = z
+            if inside:
+                OC[v] = 0
+            else:
+                OC[v] = _outcode(x, y, z, near, far, tx, tz, gx, gz)
+            if y > 0.0:
+                iy = 1.0 / y
+                IZ[v] = iy
+                XY[v, 0] = _fix(cx + fx * x * iy)
+                XY[v, 1] = _fix(cy - fy * z * iy)
+        f0 = f_start[s]
+        for f in range(f0, f0 + f_count[s]):
+            a = F[f, 0]
+            b = F[f, 1]
+            c = F[f, 2]
+            if not inside:
+                oa = OC[a]
+                ob = OC[b]
+                oc = OC[c]
+                if (oa & ob & oc) & _REJECTMASK:
+                    continue
+                if (oa | ob | oc) & _CLIPMASK:
+                    # clip in view space against the near plane and the guard band
+                    for q in range(3):
+                        vv = a if q == 0 else (b if q == 1 else c)
+                        poly_a[q, 0] = P[vv, 0]
+                        poly_a[q, 1] = P[vv, 1]
+                        poly_a[q, 2] = P[vv, 2]
+                    n = 3
+                    n = _clip_plane(poly_a, n, poly_b, 0.0, 1.0, 0.0, -near)
+                    n = _clip_plane(poly_b, n, poly_a, -1.0, gx, 0.0, 0.0)
+                    n = _clip_plane(poly_a, n, poly_b, 1.0, gx, 0.0, 0.0)
+                    n = _clip_plane(poly_b, n, poly_a, 0.0, gz, -1.0, 0.0)
+                    n = _clip_plane(poly_a, n, poly_b, 0.0, gz, 1.0, 0.0)
+                    if n < 3:
+                        continue
+                    # back-face decision on the whole (planar) polygon is that of its fan parts
+                    iyq = 1.0 / poly_b[0, 1]
+                    Xa = _fix(cx + fx * poly_b[0, 0] * iyq)
+                    Ya = _fix(cy - fy * poly_b[0, 2] * iyq)
+                    for q in range(1, n - 1):
+                        iy1 = 1.0 / poly_b[q, 1]
+                        iy2 = 1.0 / poly_b[q + 1, 1]
+                        _raster_tri(Xa, Ya, iyq,
+                                    _fix(cx + fx * poly_b[q, 0] * iy1),
+                                    _fix(cy - fy * poly_b[q, 2] * iy1), iy1,
+                                    _fix(cx + fx * poly_b[q + 1, 0] * iy2),
+                                    _fix(cy - fy * poly_b[q + 1, 2] * iy2), iy2,
+                                    cull, oid, W, H, ids, izbuf, depth, iz_far, iz_near)
+                    continue
+            _raster_tri(XY[a, 0], XY[a, 1], IZ[a], XY[b, 0], XY[b, 1], IZ[b],
+                        XY[c, 0], XY[c, 1], IZ[c], cull, oid, W, H, ids, izbuf, depth,
+                        iz_far, iz_near)
+    return drawn
+
+
+@numba.njit(cache=True)
+def world_vertices_kernel(V, v_start, v_count, poses, out):
+    """All objects' vertices (Nv, 3) object frames -> world frame into ``out`` (Nv, 3)."""
+    for s in range(len(v_start)):
+        for v in range(v_start[s], v_start[s] + v_count[s]):
+            for r in range(3):
+                out[v, r] = (poses[s, r, 0] * V[v, 0] + poses[s, r, 1] * V[v, 1]
+                             + poses[s, r, 2] * V[v, 2] + poses[s, r, 3])

@@ -1,0 +1,156 @@
+"""Renderer backends behind one interface, and the factory that picks one.
+
+Every backend renders the same pass of a :class:`~eyehand.scene.Scene` from an ``eye2world``
+view frame (x right, y line of sight, z up) and returns
+
+- ``ids``: (H, W) int32, object id per pixel, 0 = background, row 0 = top of the image;
+- ``depth``: (H, W) float32, metres along the view axis (view-frame y, linear, not a z-buffer
+  value), ``+inf`` on background.
+
+Backends: ``"builtin"`` (default; numba rasteriser, no system library, identical everywhere)
+and ``"gl"`` (moderngl, headless EGL; the ``gl`` extra plus libegl1/libgl1). Choose with
+``make_renderer(kind=...)`` or the ``EYEHAND_RENDERER`` environment variable; an explicit
+argument wins over the variable; there is no silent fallback from one to the other.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from .camera import Camera
+
+RENDERER_KINDS = ("builtin", "gl")
+ENV_VAR = "EYEHAND_RENDERER"
+
+
+class RendererUnavailable(RuntimeError):
+    """A backend cannot start on this machine; the message names what to install."""
+
+
+def check_eye2world(eye2world) -> np.ndarray:
+    """Fast rigid-transform check for the per-frame hot path (ValueError naming eye2world)."""
+    T = np.asarray(eye2world, dtype=np.float64)
+    if T.shape != (4, 4):
+        raise ValueError(f"eye2world must have shape (4, 4), got {T.shape}")
+    if not np.isfinite(T).all():
+        raise ValueError(f"eye2world must be finite, got {T.tolist()}")
+    R = T[:3, :3]
+    if (np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or np.linalg.det(R) <= 0.0
+            or np.abs(T[3] - (0.0, 0.0, 0.0, 1.0)).max() > 1e-9):
+        raise ValueError(f"eye2world must be a rigid transform, got {T.tolist()}")
+    return T
+
+
+def world2eye_from(eye2world: np.ndarray) -> np.ndarray:
+    R = eye2world[:3, :3]
+    W = np.eye(4)
+    W[:3, :3] = R.T
+    W[:3, 3] = -R.T @ eye2world[:3, 3]
+    return W
+
+
+def _check_out(out, camera: Camera):
+    if out is None:
+        return (np.empty(camera.shape, dtype=np.int32), np.empty(camera.shape, dtype=np.float32))
+    ids, depth = out
+    for name, a, dt in (("out[0] (ids)", ids, np.int32), ("out[1] (depth)", depth, np.float32)):
+        if (not isinstance(a, np.ndarray) or a.dtype != dt or a.shape != camera.shape
+                or not a.flags.c_contiguous):
+            raise ValueError(f"{name} must be a C-contiguous {np.dtype(dt)} array of shape "
+                             f"{camera.shape}, got {getattr(a, 'dtype', type(a))} "
+                             f"{getattr(a, 'shape', '')}")
+    return ids, depth
+
+
+class BuiltinRenderer:
+    """The numba rasteriser (see :mod:`eyehand.vision.raster` for the exact rules).
+
+    One object per agent: scratch buffers are preallocated and reused; ``render(..., out=)``
+    writes into caller arrays so a steady-state frame allocates nothing large.
+    """
+
+    kind = "builtin"
+
+    def __init__(self, camera: Camera | None = None) -> None:
+        from . import raster  # numba kernels load with the backend
+
+        self._raster = raster
+        self.camera = Camera() if camera is None else camera
+        if not isinstance(self.camera, Camera):
+            raise ValueError(f"camera must be a Camera, got {camera!r}")
+        self._izbuf = np.zeros(self.camera.shape, dtype=np.float64)
+        self._poly_a = np.zeros((16, 3))
+        self._poly_b = np.zeros((16, 3))
+        self._nv = -1
+        self.objects_drawn = 0
+        """Objects that survived frustum culling in the last frame."""
+
+    def _scratch(self, nv: int) -> None:
+        if nv > self._nv:
+            n = max(nv, 16)
+            self._P = np.zeros((n, 3))
+            self._XY = np.zeros((n, 2), dtype=np.int64)
+            self._IZ = np.zeros(n)
+            self._OC = np.zeros(n, dtype=np.int32)
+            self._nv = n
+
+    def render(self, scene, eye2world, exclude_ids=(), out=None):
+        """Render ``scene`` from ``eye2world`` (4, 4); return ``(ids, depth)``.
+
+        Parameters
+        ----------
+        scene : Scene
+        eye2world : (4, 4) float64 view frame to world
+        exclude_ids : iterable of int, objects not drawn (e.g. the agent's own head)
+        out : optional ``(ids (H, W) int32, depth (H, W) float32)`` to write into
+
+        Returns
+        -------
+        ids : (H, W) int32, 0 = background, row 0 = top
+        depth : (H, W) float32, metres along the view axis, +inf on background
+        """
+        T = check_eye2world(eye2world)
+        ids, depth = _check_out(out, self.camera)
+        pk = scene.packed()
+        self._scratch(len(pk["vertices"]))
+        excl = scene.slot_mask(exclude_ids)
+        c = self.camera
+        self.objects_drawn = self._raster.render_kernel(
+            pk["vertices"], pk["faces"], pk["v_start"], pk["v_count"], pk["f_start"],
+            pk["f_count"], pk["ids"], pk["closed"], pk["center"], pk["radius"], scene.poses,
+            excl, world2eye_from(T), c.fx, c.fy, c.cx, c.cy, c.near, c.far, ids, depth,
+            self._izbuf, self._P, self._XY, self._IZ, self._OC, self._poly_a, self._poly_b)
+        return ids, depth
+
+    def close(self) -> None:
+        pass
+
+
+def make_renderer(kind: str | None = None, camera: Camera | None = None):
+    """A renderer of the chosen backend.
+
+    Parameters
+    ----------
+    kind : ``"builtin"``, ``"gl"`` or None (then ``$EYEHAND_RENDERER``, else ``"builtin"``)
+    camera : Camera (default ``Camera()``: 128 x 128, 120 x 90 deg)
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind (from the argument or the environment variable).
+    RendererUnavailable
+        When ``"gl"`` is asked for and no context can be made; the message names the package.
+    """
+    source = "kind"
+    if kind is None:
+        kind = os.environ.get(ENV_VAR, "").strip() or "builtin"
+        source = f"${ENV_VAR}" if os.environ.get(ENV_VAR, "").strip() else "kind"
+    if kind not in RENDERER_KINDS:
+        raise ValueError(f"{source} must be one of {RENDERER_KINDS}, got {kind!r}")
+    camera = Camera() if camera is None else camera
+    if kind == "builtin":
+        return BuiltinRenderer(camera)
+    from .gl import GLRenderer
+
+    return GLRenderer(camera)

@@ -1,0 +1,204 @@
+"""The box scan (method.md section 3.3): per id, pixel count, image box and depth range.
+
+For every id present in the id image the kernel collects the pixel count, the minimum and
+maximum column ``x`` and row ``y``, and the minimum and maximum depth. The box centre::
+
+    u_c = (x_min + x_max + 1) / 2,   v_c = (y_min + y_max + 1) / 2,   d_c = (d_min + d_max) / 2
+
+(continuous image coordinates, so a one-pixel box is centred on that pixel's centre) is
+unprojected along the ray through (u_c, v_c) to view-axis depth ``d_c`` and turned into
+(azimuth, elevation, distance). Only front surfaces are in the depth buffer, so ``d_c`` is nearer
+than the object's centre for a solid object, the more so the deeper its visible front is; a
+partly hidden object has a truncated box, so its estimate is worse (both kept, as the paper asks).
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..transforms import spherical_from_cartesian
+from .camera import Camera
+from .observation import Observation
+
+DEFAULT_MIN_PIXELS = 2
+"""Ids covering fewer pixels are specks (border leaks, far objects) and give no observation."""
+
+
+@numba.njit(cache=True)
+def scan_kernel(ids, depth, keys, tab, out_ids, out_box, out_depth):
+    """Collect per-id statistics.
+
+    Parameters
+    ----------
+    ids : (H, W) int32, 0 = background
+    depth : (H, W) float32, metres along the view axis
+    keys : (C,) int32 hash table keys, all 0 on entry and on return; C a power of two
+    tab : (C,) int32 scratch (row of the id in the outputs)
+    out_ids : (C // 2,) int32; out_box : (C // 2, 5) int64 (count, x_min, x_max, y_min, y_max);
+    out_depth : (C // 2, 2) float64 (d_min, d_max)
+
+    Returns
+    -------
+    int
+        Number of distinct ids n (rows 0..n-1 of the outputs, in raster order of first
+        appearance), or -1 if the table is too small (call again with a larger one).
+    """
+    H, W = ids.shape
+    C = keys.shape[0]
+    mask = C - 1
+    limit = C // 2
+    n = 0
+    last = 0
+    row = -1
+    overflow = False
+    for y in range(H):
+        for x in range(W):
+            oid = ids[y, x]
+            if oid == 0:
+                continue
+            if oid != last:
+                h = (oid * 0x9E3779B1) & mask
+                while True:
+                    k = keys[h]
+                    if k == oid:
+                        row = tab[h]
+                        break
+                    if k == 0:
+                        if n >= limit:
+                            overflow = True
+                            break
+                        keys[h] = oid
+                        tab[h] = n
+                        row = n
+                        out_ids[n] = oid
+                        out_box[n, 0] = 0
+                        out_box[n, 1] = x
+                        out_box[n, 2] = x
+                        out_box[n, 3] = y
+                        out_box[n, 4] = y
+                        out_depth[n, 0] = np.inf
+                        out_depth[n, 1] = -np.inf
+                        n += 1
+                        break
+                    h = (h + 1) & mask
+                if overflow:
+                    break
+                last = oid
+            d = depth[y, x]
+            out_box[row, 0] += 1
+            if x < out_box[row, 1]:
+                out_box[row, 1] = x
+            if x > out_box[row, 2]:
+                out_box[row, 2] = x
+            # rows are visited in order: y_min is the row of first appearance
+            if y > out_box[row, 4]:
+                out_box[row, 4] = y
+            if d < out_depth[row, 0]:
+                out_depth[row, 0] = d
+            if d > out_depth[row, 1]:
+                out_depth[row, 1] = d
+        if overflow:
+            break
+    # leave the table empty for the next call (C int32 stores, about a microsecond)
+    for h in range(C):
+        keys[h] = 0
+    return -1 if overflow else n
+
+
+class Scanner:
+    """Preallocated scratch for :func:`scan_kernel` (one per agent or renderer, reusable).
+
+    ``capacity`` is the number of distinct ids handled without regrowing (it doubles on demand).
+    """
+
+    def __init__(self, capacity: int = 1024) -> None:
+        self._alloc(int(capacity))
+
+    def _alloc(self, capacity: int) -> None:
+        c = 1
+        while c < 2 * capacity:
+            c *= 2
+        self.keys = np.zeros(c, dtype=np.int32)
+        self.tab = np.zeros(c, dtype=np.int32)
+        self.out_ids = np.zeros(c // 2, dtype=np.int32)
+        self.out_box = np.zeros((c // 2, 5), dtype=np.int64)
+        self.out_depth = np.zeros((c // 2, 2), dtype=np.float64)
+
+    def boxes(self, ids: np.ndarray, depth: np.ndarray):
+        """Per-id stats: ``(ids (n,), box (n, 5) [count, x_min, x_max, y_min, y_max],
+        depth (n, 2) [d_min, d_max])``, sorted by id (views into scratch: copy to keep)."""
+        _check_images(ids, depth)
+        while True:
+            n = scan_kernel(ids, depth, self.keys, self.tab, self.out_ids, self.out_box,
+                            self.out_depth)
+            if n >= 0:
+                break
+            self._alloc(len(self.out_ids) * 2)
+        order = np.argsort(self.out_ids[:n], kind="stable")
+        return self.out_ids[:n][order], self.out_box[:n][order], self.out_depth[:n][order]
+
+
+def _check_images(ids, depth) -> None:
+    if not isinstance(ids, np.ndarray) or ids.dtype != np.int32 or ids.ndim != 2:
+        raise ValueError(f"ids must be an (H, W) int32 array, got "
+                         f"{getattr(ids, 'dtype', type(ids))} {getattr(ids, 'shape', '')}")
+    if not isinstance(depth, np.ndarray) or depth.dtype != np.float32 or depth.shape != ids.shape:
+        raise ValueError(f"depth must be a float32 array of shape {ids.shape}, got "
+                         f"{getattr(depth, 'dtype', type(depth))} {getattr(depth, 'shape', '')}")
+
+
+def box_centers_in_view(box: np.ndarray, dep: np.ndarray, camera: Camera) -> np.ndarray:
+    """(n, 5) boxes and (n, 2) depth ranges -> (n, 3) box centres in the view frame, metres."""
+    u_c = 0.5 * (box[:, 1] + box[:, 2] + 1.0)
+    v_c = 0.5 * (box[:, 3] + box[:, 4] + 1.0)
+    d_c = 0.5 * (dep[:, 0] + dep[:, 1])
+    return camera.unproject(u_c, v_c, d_c)
+
+
+def observations_from_boxes(oids, box, dep, camera: Camera, time: float,
+                            min_pixels: int = DEFAULT_MIN_PIXELS) -> dict[int, Observation]:
+    """Observations for the ids covering at least ``min_pixels`` pixels."""
+    keep = box[:, 0] >= min_pixels
+    if not np.any(keep):
+        return {}
+    sph = spherical_from_cartesian(box_centers_in_view(box[keep], dep[keep], camera))
+    t = float(time)
+    return {int(i): Observation(int(i), float(s[1]), float(s[2]), float(s[0]), t, int(c))
+            for i, s, c in zip(oids[keep], sph, box[keep, 0])}
+
+
+def _check_min_pixels(min_pixels) -> int:
+    if isinstance(min_pixels, bool) or not isinstance(min_pixels, (int, np.integer)) \
+            or min_pixels < 1:
+        raise ValueError(f"min_pixels must be an integer >= 1, got {min_pixels!r}")
+    return int(min_pixels)
+
+
+def scan(ids: np.ndarray, depth: np.ndarray, camera: Camera, time: float,
+         min_pixels: int = DEFAULT_MIN_PIXELS, scanner: Scanner | None = None
+         ) -> dict[int, Observation]:
+    """Scan an id image and its depth image into observations.
+
+    Parameters
+    ----------
+    ids : (H, W) int32 id image (0 = background, row 0 = top)
+    depth : (H, W) float32 view-axis depth, metres (+inf on background)
+    camera : Camera that took the images (its size must match)
+    time : float, seconds (simulation clock) stamped on every observation
+    min_pixels : int >= 1, ids with fewer pixels are ignored (default 2)
+    scanner : optional preallocated :class:`Scanner`
+
+    Returns
+    -------
+    dict[int, Observation]
+        Keyed by object id, in increasing id order.
+    """
+    mp = _check_min_pixels(min_pixels)
+    if ids.shape != camera.shape if isinstance(ids, np.ndarray) else True:
+        raise ValueError(f"ids shape {getattr(ids, 'shape', None)} does not match the camera "
+                         f"{camera.shape}")
+    t = float(time)
+    if not np.isfinite(t):
+        raise ValueError(f"time must be finite, got {time!r}")
+    oids, box, dep = (scanner or Scanner()).boxes(ids, depth)
+    return observations_from_boxes(oids, box, dep, camera, t, mp)
