@@ -1,0 +1,8 @@
+"""How often an agent looks: attention levels and a scheduler that spreads renderings over frames
+(method.md section 5)."""
+from __future__ import annotations
+
+from .levels import Attention, AttentionLevel, AttentionRates, check_level
+from .scheduler import AttentionScheduler, SchedulerStats
+
+__all__ = ["Attention", "AttentionLevel", "AttentionRates", "AttentionScheduler", "SchedulerStats", "check_level"]

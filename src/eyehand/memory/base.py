@@ -1,0 +1,244 @@
+"""The memory-model interface, the belief record, and the small protocols memory code calls.
+
+A memory model is anything that satisfies :class:`MemoryModel` (a ``typing.Protocol``): the
+paper's :class:`~eyehand.memory.IconicMemory` and the richer
+:class:`~eyehand.memory.LayeredMemory` are two implementations; docs/memory.md shows a third.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Iterable, Mapping
+from dataclasses import dataclass
+from enum import Enum
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..transforms import spherical_from_cartesian
+from ..vision.observation import Observation
+
+
+class UnknownObjectError(KeyError, ValueError):
+    """An object id or name the scene does not know (a ``ValueError`` and a ``KeyError``)."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+class Visibility(str, Enum):
+    """What the last look said about a remembered object."""
+
+    SEEN = "seen"
+    """In the last percept."""
+    OUT_OF_VIEW = "out_of_view"
+    """Not seen, and its remembered place is outside the view."""
+    OCCLUDED = "occluded"
+    """Not seen; its remembered place is in view but covered by something nearer."""
+    ABSENT = "absent"
+    """Not seen; its remembered place is in view and uncovered (``expected_but_absent``)."""
+    NOT_SEEN = "not_seen"
+    """Not seen, and the look came without a view query to say why."""
+
+
+@runtime_checkable
+class ViewQuery(Protocol):
+    """Image queries about a place, for the look just taken (the vision ``Percept`` provides them).
+
+    ``p_in_view`` is a (3,) point in metres in the view frame of that look. A query object may also
+    offer the batched ``places_in_view(P_in_view) -> (n,) bool`` and ``places_covered(P_in_view)``
+    with ``P_in_view`` of shape (n, 3); memory uses them when present.
+    """
+
+    def place_in_view(self, p_in_view: np.ndarray) -> bool:
+        """Is the place inside the view frustum (and not behind the eye)?"""
+        ...
+
+    def place_covered(self, p_in_view: np.ndarray) -> bool:
+        """Does the depth image show a surface nearer than the place, where the place projects?"""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class Belief:
+    """Where an agent believes an object is, now.
+
+    Attributes
+    ----------
+    object_id : int
+    p_in_view : (3,) float64 array
+        Believed position in the **current** view frame, metres (re-expressed from the agent's own
+        motion since the object was seen).
+    time : float
+        When the object was last seen, seconds.
+    distance_at_seeing : float
+        Eye-object distance when last seen, metres (sets the uncertainty scale).
+    u_in_view : (3,) float64 array
+        Unit line of sight (eye -> object) at the time of seeing, expressed in the current view frame
+        (the long axis of the uncertainty ellipsoid).
+    pixel_count : int
+        Pixels of the object in the image it was last seen in.
+    visibility : Visibility
+        What the last look said.
+    source : str
+        Which store holds it: ``"iconic"``, ``"stm"`` or ``"ltm"``.
+    """
+
+    object_id: int
+    p_in_view: np.ndarray
+    time: float
+    distance_at_seeing: float
+    u_in_view: np.ndarray
+    pixel_count: int
+    visibility: Visibility
+    source: str = "iconic"
+
+    @property
+    def observation(self) -> Observation:
+        """The belief as an egocentric observation in the current view frame (time = when seen)."""
+        r, chi, psi = spherical_from_cartesian(self.p_in_view)
+        return Observation(self.object_id, float(chi), float(psi), float(r), self.time, self.pixel_count)
+
+
+@runtime_checkable
+class MemoryModel(Protocol):
+    """What the rest of eyehand needs from a memory model.
+
+    Positions are egocentric (view frame). ``eye2world`` transforms are the agent's own estimate of
+    its view pose (from its body state), never the objects' true positions.
+    """
+
+    def observe(self, percept, time: float, eye2world: np.ndarray | None = None,
+                view: ViewQuery | None = None) -> list:
+        """Take in one look: a Percept (``.observations`` plus image queries), a mapping
+        id -> Observation, or an iterable of Observations. Returns the events of this look."""
+        ...
+
+    def on_view_moved(self, old_eye2world: np.ndarray, new_eye2world: np.ndarray) -> None:
+        """The view frame moved from ``old_eye2world`` to ``new_eye2world``: re-express memory."""
+        ...
+
+    def reexpress(self, old2new: np.ndarray) -> None:
+        """The view frame moved by the rigid ``old2new`` (maps old-view points to the new view)."""
+        ...
+
+    def believed(self, object_id: int) -> Belief | None:
+        """The belief about one object, or None if it is not remembered."""
+        ...
+
+    def forget(self, object_id: int | None = None) -> None:
+        """Drop one object, or everything when ``object_id`` is None."""
+        ...
+
+    def known_ids(self) -> list[int]:
+        """Ids of the remembered objects, ascending."""
+        ...
+
+
+# --------------------------------------------------------------------------------------------
+# Small shared helpers
+
+
+def check_object_id(object_id) -> int:
+    """A well-formed scene object id: an int >= 1 (0 is the background). ValueError otherwise."""
+    if isinstance(object_id, (bool, np.bool_)) or not isinstance(object_id, (int, np.integer)):
+        raise ValueError(f"object_id must be an int >= 1, got {object_id!r}")
+    oid = int(object_id)
+    if oid < 1:
+        raise ValueError(f"object_id must be >= 1 (0 is the background), got {object_id!r}")
+    return oid
+
+
+class NameTable:
+    """Object names from a lookup the memory receives (it never reads the scene itself).
+
+    ``names`` is a ``Mapping[int, str]`` (full table: unknown ids and names are detected), a callable
+    ``id -> str | None`` (names are resolved among remembered objects only), or None (no names).
+    """
+
+    def __init__(self, names: Mapping[int, str] | Callable[[int], str | None] | None) -> None:
+        if names is not None and not isinstance(names, Mapping) and not callable(names):
+            raise ValueError(f"names must be a Mapping[int, str], a callable id -> name, or None, got {names!r}")
+        self._names = names
+
+    @property
+    def is_table(self) -> bool:
+        return isinstance(self._names, Mapping)
+
+    def check_known(self, object_id: int) -> None:
+        """With a full table, raise UnknownObjectError for an id the scene does not have."""
+        if self.is_table and object_id not in self._names:
+            raise UnknownObjectError(f"object id {object_id} is not in the scene's name table")
+
+    def name_of(self, object_id: int) -> str | None:
+        if self._names is None:
+            return None
+        if self.is_table:
+            return self._names.get(object_id)
+        return self._names(object_id)
+
+    def resolve(self, name, remembered: Iterable[int]) -> int | None:
+        """The id named ``name``: among remembered objects first, then in the full table.
+
+        Returns None for a name the table knows but memory does not hold (and, with a callable
+        lookup, for any name not held). Raises UnknownObjectError for a name a full table lacks.
+        """
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"name must be a non-empty str, got {name!r}")
+        if self._names is None:
+            raise ValueError(f"cannot look up {name!r}: this memory was given no names lookup")
+        for oid in remembered:
+            if self.name_of(oid) == name:
+                return oid
+        if self.is_table:
+            if name in self._names.values():
+                return None
+            raise UnknownObjectError(f"no object named {name!r} in the scene's name table")
+        return None
+
+
+def unpack_percept(percept, view: ViewQuery | None) -> tuple[list[Observation], ViewQuery | None]:
+    """Observations and the image-query object from what one look delivered.
+
+    Accepts a Percept-like object (``.observations``: Mapping id -> Observation; its
+    ``place_in_view``/``place_covered`` become the view query unless ``view`` is given), a Mapping
+    id -> Observation, or an iterable of Observations. Checks types, ids and duplicates.
+    """
+    if hasattr(percept, "observations"):
+        source = percept.observations
+        if view is None and hasattr(percept, "place_in_view") and hasattr(percept, "place_covered"):
+            view = percept
+    else:
+        source = percept
+    if isinstance(source, Mapping):
+        items = list(source.items())
+        for key, obs in items:
+            if not isinstance(obs, Observation):
+                raise ValueError(f"percept values must be Observation, got {obs!r} for key {key!r}")
+            if key != obs.object_id:
+                raise ValueError(f"percept key {key!r} does not match its observation's object_id {obs.object_id!r}")
+        observations = [obs for _, obs in items]
+    else:
+        try:
+            observations = list(source)
+        except TypeError as exc:
+            raise ValueError(f"percept must be a Percept, a Mapping id -> Observation or an iterable of "
+                             f"Observations, got {percept!r}") from exc
+    seen: set[int] = set()
+    for obs in observations:
+        if not isinstance(obs, Observation):
+            raise ValueError(f"percept must contain Observation objects, got {obs!r}")
+        oid = check_object_id(obs.object_id)
+        if oid in seen:
+            raise ValueError(f"object id {oid} appears twice in one percept")
+        seen.add(oid)
+        vals = (obs.azimuth, obs.elevation, obs.distance, obs.time)
+        if not all(np.isfinite(v) for v in vals):
+            raise ValueError(f"observation must be finite, got {obs!r}")
+        if obs.distance <= 0.0:
+            raise ValueError(f"observation distance must be > 0 m, got {obs!r}")
+    if view is not None and not (callable(getattr(view, "place_in_view", None))
+                                 and callable(getattr(view, "place_covered", None))):
+        raise ValueError(f"view must offer place_in_view(p_in_view) and place_covered(p_in_view), got {view!r}")
+    return observations, view
+
+
+AgentKey = Hashable

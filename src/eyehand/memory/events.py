@@ -1,0 +1,141 @@
+"""Memory events: what changed in an agent's belief at a look, with time stamps.
+
+Events are plain frozen dataclasses. An :class:`EventLog` keeps them, calls subscribers (plain
+callables) and forwards every event to an optional telemetry sink (the world loop's recorder).
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Iterable
+from dataclasses import dataclass
+from enum import Enum
+
+
+class EventKind(str, Enum):
+    """Kinds of memory event (the string value is what telemetry writes)."""
+
+    FIRST_SEEN = "first_seen"
+    """Seen while not in memory (never seen, or forgotten since)."""
+    SEEN_AGAIN = "seen_again"
+    """Seen while in memory after at least one look in which it was not seen."""
+    MOVED = "moved"
+    """Seen farther from its settled place than the moved threshold (see ``IconicMemory``)."""
+    LOST = "lost"
+    """Seen on the previous look, not seen on this one."""
+    EXPECTED_BUT_ABSENT = "expected_but_absent"
+    """Its remembered place is in view, not covered by anything nearer, and it is not seen."""
+    OCCLUDED = "occluded"
+    """Its remembered place is in view but covered by a surface nearer than the remembered distance."""
+    FORGOTTEN = "forgotten"
+    """Dropped from memory by age or capacity (not by an explicit ``forget`` call)."""
+    PROMOTED = "promoted"
+    """Entered a world-space layer (``layer`` says which: ``"stm"`` or ``"ltm"``)."""
+
+
+# Order of kinds for one object within one look (events are sorted by object id, then by this).
+KIND_ORDER = {kind: i for i, kind in enumerate(EventKind)}
+
+
+@dataclass(frozen=True, slots=True)
+class MemoryEvent:
+    """One change in an agent's memory.
+
+    Attributes
+    ----------
+    time : float
+        Simulation time of the look (or call) that produced the event, seconds.
+    kind : EventKind
+    object_id : int
+    agent : hashable or None
+        The agent's key, as given to the memory (``None`` when the memory has no key).
+    layer : str or None
+        For ``promoted``: ``"stm"`` or ``"ltm"``; for ``forgotten`` in a layered memory: the layer
+        the object left last. ``None`` otherwise.
+    displacement : float or None
+        For ``moved``: distance in metres between the settled place and the new place.
+    """
+
+    time: float
+    kind: EventKind
+    object_id: int
+    agent: Hashable | None = None
+    layer: str | None = None
+    displacement: float | None = None
+
+
+Subscriber = Callable[[MemoryEvent], None]
+
+
+class EventLog:
+    """Keeps events, calls subscribers and forwards to a telemetry sink.
+
+    Parameters
+    ----------
+    sink : list, object with ``record(event)`` or ``append(event)``, callable, or None
+        Every event is forwarded to it, in order (the world loop passes its recorder).
+    keep : bool
+        Keep the events in :attr:`events` (default True). Turn off for long runs with a sink.
+    """
+
+    def __init__(self, sink=None, keep: bool = True) -> None:
+        if sink is None:
+            self._forward = None
+        elif hasattr(sink, "record") and callable(sink.record):
+            self._forward = sink.record
+        elif hasattr(sink, "append") and callable(sink.append):
+            self._forward = sink.append
+        elif callable(sink):
+            self._forward = sink
+        else:
+            raise ValueError(f"sink must be a list, a recorder with record(event) or a callable, got {sink!r}")
+        self.keep = bool(keep)
+        self.events: list[MemoryEvent] = []
+        self._subscribers: list[tuple[Subscriber, frozenset[EventKind] | None]] = []
+
+    def subscribe(self, callback: Subscriber, kinds: Iterable[EventKind | str] | None = None) -> Callable[[], None]:
+        """Call ``callback(event)`` for every event (or only those of ``kinds``).
+
+        Returns a function that unsubscribes.
+        """
+        if not callable(callback):
+            raise ValueError(f"callback must be callable, got {callback!r}")
+        wanted = None
+        if kinds is not None:
+            try:
+                wanted = frozenset(EventKind(k) for k in kinds)
+            except ValueError as exc:
+                raise ValueError(f"kinds must be EventKind values {[k.value for k in EventKind]}, got {kinds!r}") from exc
+        entry = (callback, wanted)
+        self._subscribers.append(entry)
+
+        def unsubscribe() -> None:
+            if entry in self._subscribers:
+                self._subscribers.remove(entry)
+
+        return unsubscribe
+
+    def emit(self, event: MemoryEvent) -> None:
+        if self.keep:
+            self.events.append(event)
+        if self._forward is not None:
+            self._forward(event)
+        for callback, wanted in tuple(self._subscribers):
+            if wanted is None or event.kind in wanted:
+                callback(event)
+
+    def emit_all(self, events: Iterable[MemoryEvent]) -> None:
+        for event in events:
+            self.emit(event)
+
+    def of_kind(self, kind: EventKind | str, object_id: int | None = None) -> list[MemoryEvent]:
+        """Kept events of one kind (optionally for one object), in order."""
+        k = EventKind(kind)
+        return [e for e in self.events if e.kind is k and (object_id is None or e.object_id == object_id)]
+
+    def clear(self) -> None:
+        self.events.clear()
+
+    def __len__(self) -> int:
+        return len(self.events)
+
+    def __iter__(self):
+        return iter(self.events)

@@ -1,0 +1,521 @@
+"""The paper's visual ("iconic") memory: one egocentric observation per object, re-expressed as the
+view moves (method.md section 4).
+
+Storage is batched: positions live in a fixed *anchor* frame as an (n, 3) float64 array, next to
+the current ``view2anchor`` pose. A view motion replaces that pose and recomputes the view-frame
+positions of all remembered objects in one matrix product from the anchor copy, so re-expression
+never accumulates roundoff over many moves (the view-frame positions are always one rigid transform
+away from what was stored). ``Observation`` objects are built on demand as the API view.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from ..transforms import apply, invert, spherical_from_cartesian, cartesian_from_spherical
+from ..validate import check_choice, check_nonnegative, check_positive, check_transform
+from ..vision.observation import Observation
+from .base import Belief, NameTable, ViewQuery, Visibility, check_object_id, unpack_percept
+from .events import KIND_ORDER, EventKind, EventLog, MemoryEvent
+from .uncertainty import PositionUncertainty, covariance_along, sample_along
+
+_FRAMES = ("view", "world", "shoulder", "anchor")
+_VIS = tuple(Visibility)  # int8 code -> Visibility
+_CODE = {v: np.int8(i) for i, v in enumerate(_VIS)}
+_SEEN, _OUT, _OCC, _ABS, _NOT = (_CODE[v] for v in (Visibility.SEEN, Visibility.OUT_OF_VIEW, Visibility.OCCLUDED,
+                                                     Visibility.ABSENT, Visibility.NOT_SEEN))
+# on_view_moved takes the exact new pose when the old one matches the tracked pose this closely.
+_POSE_MATCH_ATOL = 1e-9
+
+
+def _check_time(name: str, value) -> float:
+    try:
+        t = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a finite number of seconds, got {value!r}") from exc
+    if not np.isfinite(t):
+        raise ValueError(f"{name} must be a finite number of seconds, got {value!r}")
+    return t
+
+
+def _optional_limit(name: str, value, kind=float):
+    if value is None:
+        return None
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be an int >= 1 or None, got {value!r}")
+        return int(value)
+    return check_positive(name, value)
+
+
+class IconicMemory:
+    """One agent's visual memory in the paper's sense: at most one observation per object.
+
+    Each entry is the last perceived state (position, time stamp, pixel count). It is a belief:
+    an object that moves while unseen stays at its old place in memory until seen again.
+
+    Parameters
+    ----------
+    names : Mapping[int, str], callable id -> name, or None
+        Object names for :meth:`believed_by_name` / :meth:`id_of` (see ``NameTable``).
+    events : EventLog or None
+        Where events go (a new ``EventLog(sink)`` when None).
+    sink : telemetry sink or None
+        Passed to the new ``EventLog`` when ``events`` is None (list, recorder or callable).
+    agent : hashable or None
+        The agent's key, written into every event.
+    uncertainty : PositionUncertainty
+        Growth of positional uncertainty with time since seen.
+    moved_min_distance : float
+        Metres; ``moved`` needs a displacement above ``max(moved_min_distance, moved_n_sigma *
+        sigma_along)``, ``sigma_along`` the remembered place's standard deviation along the
+        displacement at the age it had. Default 0.10 m (depth estimates from the image box vary
+        by a few centimetres with the viewing angle).
+    moved_n_sigma : float
+        Default 3.
+    max_age : float or None
+        Seconds; objects not seen for longer are forgotten at the next look (``forgotten`` event).
+        None (the paper): never.
+    capacity : int or None
+        Most objects kept; beyond it the least recently seen are forgotten. None (the paper): no
+        limit.
+    view2anchor : (4, 4) array or None
+        The initial view pose in the anchor frame (identity: the anchor is the first view frame).
+        When ``observe``/``on_view_moved`` receive ``eye2world`` poses, the anchor is the world.
+    """
+
+    def __init__(self, *, names: Mapping[int, str] | Callable[[int], str | None] | None = None,
+                 events: EventLog | None = None, sink=None, agent=None,
+                 uncertainty: PositionUncertainty | None = None, moved_min_distance: float = 0.10,
+                 moved_n_sigma: float = 3.0, max_age: float | None = None, capacity: int | None = None,
+                 view2anchor: np.ndarray | None = None) -> None:
+        self.names = NameTable(names)
+        if events is not None and sink is not None:
+            raise ValueError("give either events (an EventLog) or sink, not both")
+        if events is not None and not isinstance(events, EventLog):
+            raise ValueError(f"events must be an EventLog, got {events!r}")
+        self.events = events if events is not None else EventLog(sink)
+        self.agent = agent
+        self.uncertainty = uncertainty if uncertainty is not None else PositionUncertainty()
+        if not isinstance(self.uncertainty, PositionUncertainty):
+            raise ValueError(f"uncertainty must be a PositionUncertainty, got {uncertainty!r}")
+        self.moved_min_distance = check_nonnegative("moved_min_distance", moved_min_distance)
+        self.moved_n_sigma = check_nonnegative("moved_n_sigma", moved_n_sigma)
+        self.max_age = _optional_limit("max_age", max_age)
+        self.capacity = _optional_limit("capacity", capacity, int)
+        self._view2anchor = np.eye(4) if view2anchor is None else check_transform("view2anchor", view2anchor).copy()
+        self._anchor2view = invert(self._view2anchor)
+        self._last_look: float | None = None
+        self._n = 0
+        self._row: dict[int, int] = {}
+        self._alloc(16)
+
+    # ---------------------------------------------------------------- storage
+    def _alloc(self, cap: int) -> None:
+        n = self._n
+
+        def grow(old, shape, dtype):
+            new = np.zeros((cap,) + shape, dtype=dtype)
+            if old is not None and n:
+                new[:n] = old[:n]
+            return new
+
+        g = getattr
+        self._ids = grow(g(self, "_ids", None), (), np.int64)
+        self._P_anchor = grow(g(self, "_P_anchor", None), (3,), np.float64)   # last seen place
+        self._P_view = grow(g(self, "_P_view", None), (3,), np.float64)       # same, current view
+        self._P_ref = grow(g(self, "_P_ref", None), (3,), np.float64)         # settled place (moved)
+        self._U_anchor = grow(g(self, "_U_anchor", None), (3,), np.float64)   # line of sight when seen
+        self._time = grow(g(self, "_time", None), (), np.float64)
+        self._dist = grow(g(self, "_dist", None), (), np.float64)
+        self._pix = grow(g(self, "_pix", None), (), np.int64)
+        self._status = grow(g(self, "_status", None), (), np.int8)
+
+    def _remove_rows(self, rows: np.ndarray) -> None:
+        if len(rows) == 0:
+            return
+        keep = np.ones(self._n, dtype=bool)
+        keep[rows] = False
+        m = int(keep.sum())
+        for name in ("_ids", "_P_anchor", "_P_view", "_P_ref", "_U_anchor", "_time", "_dist", "_pix", "_status"):
+            arr = getattr(self, name)
+            arr[:m] = arr[: self._n][keep]
+        self._n = m
+        self._row = {int(i): r for r, i in enumerate(self._ids[:m])}
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __contains__(self, object_id) -> bool:
+        return object_id in self._row
+
+    # ---------------------------------------------------------------- view motion
+    @property
+    def view_pose(self) -> np.ndarray:
+        """Current view pose ``view2anchor`` (4, 4), a copy."""
+        return self._view2anchor.copy()
+
+    def set_view_pose(self, view2anchor: np.ndarray) -> None:
+        """The view is now at ``view2anchor``: re-express every remembered object (one batched op)."""
+        T = check_transform("view2anchor", view2anchor)
+        self._view2anchor = T.copy()
+        self._anchor2view = invert(T)
+        n = self._n
+        if n:
+            self._P_view[:n] = apply(self._anchor2view, self._P_anchor[:n])
+
+    def on_view_moved(self, old_eye2world: np.ndarray, new_eye2world: np.ndarray) -> None:
+        """The view frame moved from ``old_eye2world`` to ``new_eye2world`` (the agent's own motion).
+
+        When ``old_eye2world`` is the pose memory already tracks (to 1e-9), the new pose is taken as
+        is (exact, nothing accumulates); otherwise the relative motion is composed onto the tracked
+        pose.
+        """
+        old = check_transform("old_eye2world", old_eye2world)
+        new = check_transform("new_eye2world", new_eye2world)
+        if np.max(np.abs(old - self._view2anchor)) <= _POSE_MATCH_ATOL:
+            self.set_view_pose(new)
+        else:
+            self.set_view_pose(self._view2anchor @ invert(old) @ new)
+
+    def reexpress(self, old2new: np.ndarray) -> None:
+        """The view frame moved by ``old2new`` (maps points in the old view frame to the new one)."""
+        T = check_transform("old2new", old2new)
+        self.set_view_pose(self._view2anchor @ invert(T))
+
+    # ---------------------------------------------------------------- looks
+    def observe(self, percept, time: float, eye2world: np.ndarray | None = None,
+                view: ViewQuery | None = None) -> list[MemoryEvent]:
+        """Take in one look and return its events (also sent to :attr:`events`).
+
+        Parameters
+        ----------
+        percept : Percept, Mapping[int, Observation] or iterable of Observation
+            What this look saw, in the view frame of this look. A Percept's ``place_in_view`` and
+            ``place_covered`` serve as the view query.
+        time : float
+            Time of the look, seconds (non-decreasing from look to look).
+        eye2world : (4, 4) array or None
+            The view pose at this look; when given, memory is first re-expressed into it (the
+            agent's own motion since the last pose it was told).
+        view : ViewQuery or None
+            Image queries for this look (overrides the percept's). Without one, objects not seen
+            get ``Visibility.NOT_SEEN`` and only ``lost`` can fire for them.
+        """
+        observations, view = unpack_percept(percept, view)
+        t = _check_time("time", time)
+        if self._last_look is not None and t < self._last_look:
+            raise ValueError(f"time must not go back: got {t!r} after a look at {self._last_look!r}")
+        for obs in observations:
+            if obs.time > t + 1e-9:
+                raise ValueError(f"observation time {obs.time!r} is after the look time {t!r}: {obs!r}")
+        if eye2world is not None:
+            self.set_view_pose(eye2world)
+        self._last_look = t
+        events: list[MemoryEvent] = []
+        seen_rows = self._integrate(observations, t, events)
+        self._classify_unseen(seen_rows, t, view, events)
+        self._forget_by_limits(t, events)
+        events.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
+        self.events.emit_all(events)
+        return events
+
+    def _event(self, t, kind, oid, **kw) -> MemoryEvent:
+        return MemoryEvent(t, kind, int(oid), self.agent, **kw)
+
+    def _integrate(self, observations: list[Observation], t: float, events: list) -> np.ndarray:
+        """Store the seen objects; first_seen / seen_again / moved. Returns their rows."""
+        k = len(observations)
+        if k == 0:
+            return np.zeros(0, dtype=np.int64)
+        ids = np.fromiter((o.object_id for o in observations), dtype=np.int64, count=k)
+        sph = np.array([(o.distance, o.azimuth, o.elevation) for o in observations], dtype=np.float64)
+        times = np.fromiter((o.time for o in observations), dtype=np.float64, count=k)
+        pix = np.fromiter((o.pixel_count for o in observations), dtype=np.int64, count=k)
+        P_view = cartesian_from_spherical(sph)
+        R = self._view2anchor[:3, :3]
+        P_anchor = apply(self._view2anchor, P_view)
+        U_anchor = (P_view / sph[:, :1]) @ R.T
+        rows = np.fromiter((self._row.get(int(i), -1) for i in ids), dtype=np.int64, count=k)
+        old = rows >= 0
+
+        if old.any():
+            r = rows[old]
+            prev_status = self._status[r]
+            disp = P_anchor[old] - self._P_ref[r]
+            dn = np.linalg.norm(disp, axis=1)
+            age = np.maximum(times[old] - self._time[r], 0.0)
+            sd, sl = self.uncertainty.sigmas(age, self._dist[r])
+            with np.errstate(invalid="ignore", divide="ignore"):
+                c = np.where(dn > 0.0, np.einsum("ij,ij->i", disp, self._U_anchor[r]) / dn, 1.0)
+            sigma_along = np.sqrt(sd * sd * c * c + sl * sl * (1.0 - c * c))
+            moved = dn > np.maximum(self.moved_min_distance, self.moved_n_sigma * sigma_along)
+            for j, oid in enumerate(ids[old]):
+                if prev_status[j] != _SEEN:
+                    events.append(self._event(t, EventKind.SEEN_AGAIN, oid))
+                if moved[j]:
+                    events.append(self._event(t, EventKind.MOVED, oid, displacement=float(dn[j])))
+            self._P_ref[r[moved]] = P_anchor[old][moved]
+
+        new = ~old
+        if new.any():
+            m = int(new.sum())
+            if self._n + m > len(self._ids):
+                self._alloc(max(2 * len(self._ids), self._n + m))
+            r_new = np.arange(self._n, self._n + m)
+            rows[new] = r_new
+            self._ids[r_new] = ids[new]
+            self._P_ref[r_new] = P_anchor[new]
+            for oid, rr in zip(ids[new].tolist(), r_new.tolist()):
+                self._row[oid] = rr
+                events.append(self._event(t, EventKind.FIRST_SEEN, oid))
+            self._n += m
+
+        self._P_anchor[rows] = P_anchor
+        self._P_view[rows] = P_view
+        self._U_anchor[rows] = U_anchor
+        self._time[rows] = times
+        self._dist[rows] = sph[:, 0]
+        self._pix[rows] = pix
+        self._status[rows] = _SEEN
+        return rows
+
+    def _classify_unseen(self, seen_rows: np.ndarray, t: float, view: ViewQuery | None, events: list) -> None:
+        n = self._n
+        unseen = np.ones(n, dtype=bool)
+        unseen[seen_rows] = False
+        r = np.nonzero(unseen)[0]
+        if len(r) == 0:
+            return
+        prev = self._status[r].copy()
+        if view is None:
+            new = np.full(len(r), _NOT, dtype=np.int8)
+        else:
+            P = self._P_view[r]
+            in_view = _batched(view, "places_in_view", "place_in_view", P)
+            covered = np.zeros(len(r), dtype=bool)
+            if in_view.any():
+                covered[in_view] = _batched(view, "places_covered", "place_covered", P[in_view])
+            new = np.where(in_view, np.where(covered, _OCC, _ABS), _OUT).astype(np.int8)
+        self._status[r] = new
+        for j in np.nonzero((prev == _SEEN) | ((new != prev) & ((new == _OCC) | (new == _ABS))))[0]:
+            oid = self._ids[r[j]]
+            if prev[j] == _SEEN:
+                events.append(self._event(t, EventKind.LOST, oid))
+            if new[j] == _OCC and prev[j] != _OCC:
+                events.append(self._event(t, EventKind.OCCLUDED, oid))
+            elif new[j] == _ABS and prev[j] != _ABS:
+                events.append(self._event(t, EventKind.EXPECTED_BUT_ABSENT, oid))
+
+    def _forget_by_limits(self, t: float, events: list) -> None:
+        n = self._n
+        if n == 0 or (self.max_age is None and self.capacity is None):
+            return
+        drop = np.zeros(n, dtype=bool)
+        if self.max_age is not None:
+            drop |= (t - self._time[:n]) > self.max_age
+        if self.capacity is not None and int((~drop).sum()) > self.capacity:
+            alive = np.nonzero(~drop)[0]
+            # most recent first; among equal times the smaller id is kept
+            order = np.lexsort((self._ids[alive], -self._time[alive]))
+            drop[alive[order[self.capacity:]]] = True
+        rows = np.nonzero(drop)[0]
+        for oid in self._ids[rows]:
+            events.append(self._event(t, EventKind.FORGOTTEN, oid, layer="iconic"))
+        self._remove_rows(rows)
+
+    def decay(self, time: float) -> list[MemoryEvent]:
+        """Apply age forgetting at ``time`` without a look (e.g. while the eyes are closed)."""
+        t = _check_time("time", time)
+        if self._last_look is not None and t < self._last_look:
+            raise ValueError(f"time must not go back: got {t!r} after a look at {self._last_look!r}")
+        events: list[MemoryEvent] = []
+        self._forget_by_limits(t, events)
+        events.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
+        self.events.emit_all(events)
+        return events
+
+    # ---------------------------------------------------------------- queries
+    def _query_row(self, object_id) -> int | None:
+        oid = check_object_id(object_id)
+        r = self._row.get(oid)
+        if r is None:
+            self.names.check_known(oid)
+        return r
+
+    def known_ids(self) -> list[int]:
+        """Ids of the remembered objects, ascending."""
+        return sorted(self._row)
+
+    def believed(self, object_id) -> Belief | None:
+        """The belief about ``object_id`` in the current view frame.
+
+        Returns None for a well-formed id that is not remembered (never seen, or forgotten).
+        Raises ValueError for a malformed id (not an int >= 1) and UnknownObjectError (a
+        ValueError) for an id missing from a full names table.
+        """
+        r = self._query_row(object_id)
+        if r is None:
+            return None
+        return self._belief(r)
+
+    def _belief(self, r: int, source: str = "iconic") -> Belief:
+        return Belief(int(self._ids[r]), self._P_view[r].copy(), float(self._time[r]), float(self._dist[r]),
+                      self._anchor2view[:3, :3] @ self._U_anchor[r], int(self._pix[r]),
+                      _VIS[int(self._status[r])], source)
+
+    def id_of(self, name: str) -> int | None:
+        """Id of the object called ``name`` (None if the table knows the name but memory does not
+        hold it; UnknownObjectError if a full table lacks it)."""
+        return self.names.resolve(name, self.known_ids())
+
+    def believed_by_name(self, name: str) -> Belief | None:
+        oid = self.id_of(name)
+        return None if oid is None else self.believed(oid)
+
+    def observation(self, object_id) -> Observation | None:
+        """The remembered observation re-expressed in the current view frame (time = when seen)."""
+        b = self.believed(object_id)
+        return None if b is None else b.observation
+
+    def observations(self) -> dict[int, Observation]:
+        """All remembered observations, current view frame, keyed by id (ascending)."""
+        n = self._n
+        sph = spherical_from_cartesian(self._P_view[:n])
+        out = {}
+        for r in np.argsort(self._ids[:n], kind="stable"):
+            out[int(self._ids[r])] = Observation(int(self._ids[r]), float(sph[r, 1]), float(sph[r, 2]),
+                                                 float(sph[r, 0]), float(self._time[r]), int(self._pix[r]))
+        return out
+
+    def most_recent(self, n: int | None = None) -> list[Observation]:
+        """Remembered observations, most recently seen first (ties: smaller id first)."""
+        if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0):
+            raise ValueError(f"n must be an int >= 0 or None, got {n!r}")
+        obs = self.observations()
+        ordered = sorted(obs.values(), key=lambda o: (-o.time, o.object_id))
+        return ordered if n is None else ordered[:n]
+
+    def azimuths(self) -> tuple[np.ndarray, np.ndarray]:
+        """(ids (n,) int64 ascending, spherical (n, 3) of (distance, azimuth, elevation)) in the view."""
+        ids, P = self.positions("view")
+        return ids, spherical_from_cartesian(P)
+
+    def positions(self, frame: str = "view", *, view2world=None, view2shoulder=None) -> tuple[np.ndarray, np.ndarray]:
+        """All believed positions: (ids (n,) ascending, P (n, 3) metres in ``frame``)."""
+        n = self._n
+        order = np.argsort(self._ids[:n], kind="stable")
+        return self._ids[:n][order].copy(), self._to_frame(self._P_view[:n][order], frame, view2world, view2shoulder)
+
+    def _frame_transform(self, frame, view2world, view2shoulder) -> np.ndarray | None:
+        check_choice("frame", frame, _FRAMES)
+        if frame == "view":
+            return None
+        if frame == "anchor":
+            return self._view2anchor
+        if frame == "world":
+            if view2world is None:
+                raise ValueError("frame='world' needs view2world (the current eye2world pose)")
+            return check_transform("view2world", view2world)
+        if view2shoulder is None:
+            raise ValueError("frame='shoulder' needs view2shoulder")
+        return check_transform("view2shoulder", view2shoulder)
+
+    def _to_frame(self, P_view, frame, view2world, view2shoulder) -> np.ndarray:
+        T = self._frame_transform(frame, view2world, view2shoulder)
+        return np.array(P_view, dtype=np.float64) if T is None else apply(T, P_view)
+
+    def believed_position(self, object_id, frame: str = "view", *, view2world=None,
+                          view2shoulder=None) -> np.ndarray | None:
+        """Where the agent believes ``object_id`` is: (3,) metres in ``frame``, or None.
+
+        ``frame`` is ``"view"`` (current view), ``"world"`` (needs ``view2world``, the current
+        eye2world), ``"shoulder"`` (needs ``view2shoulder``) or ``"anchor"`` (memory's own anchor:
+        the world when poses were given as eye2world). Errors as in :meth:`believed`.
+        """
+        T = self._frame_transform(frame, view2world, view2shoulder)
+        r = self._query_row(object_id)
+        if r is None:
+            return None
+        p = self._P_view[r].copy()
+        return p if T is None else apply(T, p)
+
+    def age(self, object_id, time: float) -> float | None:
+        """Seconds since ``object_id`` was last seen, at ``time`` (None if not remembered)."""
+        r = self._query_row(object_id)
+        if r is None:
+            return None
+        return self._age(r, time)
+
+    def _age(self, r: int, time) -> float:
+        t = _check_time("time", time)
+        a = t - float(self._time[r])
+        if a < -1e-9:
+            raise ValueError(f"time {t!r} is before object {int(self._ids[r])} was seen ({float(self._time[r])!r})")
+        return max(a, 0.0)
+
+    def sigmas(self, object_id, time: float) -> tuple[float, float] | None:
+        """(sigma_depth, sigma_lateral) in metres at ``time`` (see PositionUncertainty)."""
+        r = self._query_row(object_id)
+        if r is None:
+            return None
+        sd, sl = self.uncertainty.sigmas(self._age(r, time), self._dist[r])
+        return float(sd), float(sl)
+
+    def covariance(self, object_id, time: float, frame: str = "view", *, view2world=None,
+                   view2shoulder=None) -> np.ndarray | None:
+        """Covariance (3, 3) of the believed position at ``time``, square metres, in ``frame``."""
+        T = self._frame_transform(frame, view2world, view2shoulder)
+        r = self._query_row(object_id)
+        if r is None:
+            return None
+        sd, sl = self.uncertainty.sigmas(self._age(r, time), self._dist[r])
+        u_view = self._anchor2view[:3, :3] @ self._U_anchor[r]
+        u = u_view if T is None else T[:3, :3] @ u_view
+        return covariance_along(u, sd, sl)
+
+    def sample_position(self, object_id, rng: np.random.Generator, time: float, size: int | None = None,
+                        frame: str = "view", *, view2world=None, view2shoulder=None) -> np.ndarray | None:
+        """Draw where to reach for a remembered object: N(belief, covariance at ``time``).
+
+        Returns (3,) (``size=None``) or (size, 3) metres in ``frame``; None if not remembered.
+        Same ``rng`` state, same draws.
+        """
+        T = self._frame_transform(frame, view2world, view2shoulder)
+        r = self._query_row(object_id)
+        if r is None:
+            return None
+        sd, sl = self.uncertainty.sigmas(self._age(r, time), self._dist[r])
+        u_view = self._anchor2view[:3, :3] @ self._U_anchor[r]
+        P = sample_along(self._P_view[r], u_view, float(sd), float(sl), rng, size)
+        return P if T is None else apply(T, P)
+
+    # ---------------------------------------------------------------- forgetting / events
+    def forget(self, object_id=None) -> None:
+        """Drop one object (no event), or everything when ``object_id`` is None.
+
+        Forgetting a well-formed id that is not remembered does nothing.
+        """
+        if object_id is None:
+            self._remove_rows(np.arange(self._n))
+            return
+        r = self._query_row(object_id)
+        if r is not None:
+            self._remove_rows(np.array([r]))
+
+    def subscribe(self, callback, kinds=None):
+        """Call ``callback(event)`` for this memory's events; returns an unsubscribe function."""
+        return self.events.subscribe(callback, kinds)
+
+
+def _batched(view, batch_name: str, single_name: str, P: np.ndarray) -> np.ndarray:
+    """Ask the view query about the places P (n, 3): batched method if offered, else one by one."""
+    fn = getattr(view, batch_name, None)
+    if callable(fn):
+        out = np.asarray(fn(P), dtype=bool).reshape(-1)
+        if out.shape != (len(P),):
+            raise ValueError(f"{batch_name} must return {len(P)} booleans, got shape {out.shape}")
+        return out
+    single = getattr(view, single_name)
+    return np.fromiter((bool(single(p)) for p in P), dtype=bool, count=len(P))

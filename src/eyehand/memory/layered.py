@@ -1,0 +1,336 @@
+"""Beyond the paper: iconic memory plus world-space short-term and long-term memory.
+
+One belief per object lives in a single batched store (an :class:`IconicMemory` anchored in the
+world frame when poses are given as ``eye2world``). Three *layers* decide how long a belief is
+kept; an object stays believed while any layer holds it:
+
+- **iconic**: every seen object, forgotten ``iconic.max_age`` s after it was last seen, at most
+  ``iconic.capacity`` objects (least recently seen go first);
+- **stm** (world short-term memory): objects of interest, promoted by the heuristics of
+  :class:`PromotionRules`; forgotten ``stm.max_age`` s after they were last *refreshed* (seen, or
+  promoted again), at most ``stm.capacity`` (least recently refreshed go first);
+- **ltm** (world long-term memory): STM objects rehearsed ``ltm_rehearsals`` times, and reach
+  targets; same forgetting with the ``ltm`` limits.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..validate import check_positive
+from .base import Belief, ViewQuery, check_object_id
+from .events import KIND_ORDER, EventKind, EventLog, MemoryEvent
+from .iconic import IconicMemory, _SEEN, _check_time, _optional_limit
+from .uncertainty import PositionUncertainty
+
+LAYERS = ("iconic", "stm", "ltm")
+REASONS = ("reach_target", "looked_at", "moving", "user")
+
+
+@dataclass(frozen=True, slots=True)
+class Retention:
+    """Forgetting limits of one layer: ``max_age`` seconds (None: no limit), ``capacity`` objects
+    (None: no limit)."""
+
+    max_age: float | None = None
+    capacity: int | None = None
+
+    def __post_init__(self) -> None:
+        _optional_limit("max_age", self.max_age)
+        _optional_limit("capacity", self.capacity, int)
+
+
+@dataclass(frozen=True, slots=True)
+class PromotionRules:
+    """Which objects become objects of interest (promoted to STM), and when STM becomes LTM.
+
+    Attributes
+    ----------
+    look_cone : float
+        Radians. A seen object whose direction is within this angle of the line of sight (view +y)
+        is *looked at* and promoted. Default 10 degrees (half of a 20-degree attention cone;
+        human-data.md: 10-30 degrees, fovea about 5).
+    promote_moving : bool
+        Promote an object when a ``moved`` event fires for it. Default True.
+    ltm_rehearsals : int
+        An STM object promoted again in this many looks in all (each look counts once) enters LTM.
+        Default 3.
+    reach_to_ltm : bool
+        ``mark_interest(..., reason="reach_target")`` puts the object in LTM at once. Default True.
+    """
+
+    look_cone: float = float(np.radians(10.0))
+    promote_moving: bool = True
+    ltm_rehearsals: int = 3
+    reach_to_ltm: bool = True
+
+    def __post_init__(self) -> None:
+        check_positive("look_cone", self.look_cone)
+        if self.look_cone > np.pi:
+            raise ValueError(f"look_cone must be <= pi rad, got {self.look_cone!r}")
+        _optional_limit("ltm_rehearsals", self.ltm_rehearsals, int)
+
+
+@dataclass(slots=True)
+class LayerEntry:
+    """Bookkeeping of one object in a world layer (positions live in the shared store)."""
+
+    object_id: int
+    promoted: float
+    refreshed: float
+    rehearsals: int = 1
+    reasons: set[str] = field(default_factory=set)
+
+
+class LayeredMemory:
+    """Iconic memory plus world STM and LTM (a :class:`~eyehand.memory.MemoryModel`).
+
+    Parameters
+    ----------
+    names, events, sink, agent, uncertainty, moved_min_distance, moved_n_sigma
+        As for :class:`IconicMemory`.
+    iconic : Retention
+        Default ``Retention(max_age=10.0, capacity=256)`` (design default).
+    stm : Retention
+        Default ``Retention(max_age=20.0, capacity=7)`` (design default; short-term recall fades
+        within about 20 s, Peterson & Peterson 1959; about 7 items, Miller 1956).
+    ltm : Retention
+        Default ``Retention(max_age=600.0, capacity=100)`` (design default).
+    rules : PromotionRules
+    """
+
+    def __init__(self, *, names: Mapping[int, str] | Callable[[int], str | None] | None = None,
+                 events: EventLog | None = None, sink=None, agent=None,
+                 uncertainty: PositionUncertainty | None = None, moved_min_distance: float = 0.10,
+                 moved_n_sigma: float = 3.0, iconic: Retention = Retention(10.0, 256),
+                 stm: Retention = Retention(20.0, 7), ltm: Retention = Retention(600.0, 100),
+                 rules: PromotionRules = PromotionRules(), view2anchor: np.ndarray | None = None) -> None:
+        for name, value, kind in (("iconic", iconic, Retention), ("stm", stm, Retention), ("ltm", ltm, Retention),
+                                  ("rules", rules, PromotionRules)):
+            if not isinstance(value, kind):
+                raise ValueError(f"{name} must be a {kind.__name__}, got {value!r}")
+        self.store = IconicMemory(names=names, events=events, sink=sink, agent=agent, uncertainty=uncertainty,
+                                  moved_min_distance=moved_min_distance, moved_n_sigma=moved_n_sigma,
+                                  view2anchor=view2anchor)
+        self.events = self.store.events
+        self.agent = agent
+        self.retention = {"iconic": iconic, "stm": stm, "ltm": ltm}
+        self.rules = rules
+        self.stm: dict[int, LayerEntry] = {}
+        self.ltm: dict[int, LayerEntry] = {}
+        self._iconic: set[int] = set()
+        self._last: float | None = None
+
+    # ---------------------------------------------------------------- view motion
+    @property
+    def view_pose(self) -> np.ndarray:
+        return self.store.view_pose
+
+    def set_view_pose(self, view2anchor: np.ndarray) -> None:
+        self.store.set_view_pose(view2anchor)
+
+    def on_view_moved(self, old_eye2world: np.ndarray, new_eye2world: np.ndarray) -> None:
+        self.store.on_view_moved(old_eye2world, new_eye2world)
+
+    def reexpress(self, old2new: np.ndarray) -> None:
+        self.store.reexpress(old2new)
+
+    # ---------------------------------------------------------------- looks
+    def observe(self, percept, time: float, eye2world: np.ndarray | None = None,
+                view: ViewQuery | None = None) -> list[MemoryEvent]:
+        """Take in one look (see :meth:`IconicMemory.observe`), then promote and forget.
+
+        Returns the store's events followed by this memory's ``promoted``/``forgotten`` events.
+        """
+        events = self.store.observe(percept, time, eye2world, view)
+        t = float(time)
+        self._last = t
+        st = self.store
+        n = st._n
+        seen = st._status[:n] == _SEEN
+        ids_seen = st._ids[:n][seen]
+        P = st._P_view[:n][seen]
+        looked = P[:, 1] >= np.cos(self.rules.look_cone) * np.linalg.norm(P, axis=1)
+        seen_set = set(ids_seen.tolist())
+        self._iconic |= seen_set
+        for layer in (self.stm, self.ltm):
+            for oid in seen_set.intersection(layer):
+                layer[oid].refreshed = t
+        reasons: dict[int, set[str]] = {int(i): {"looked_at"} for i in ids_seen[looked]}
+        if self.rules.promote_moving:
+            for e in events:
+                if e.kind is EventKind.MOVED:
+                    reasons.setdefault(e.object_id, set()).add("moving")
+        mine: list[MemoryEvent] = []
+        for oid in sorted(reasons):
+            self._promote(oid, t, reasons[oid], to_ltm=False, out=mine)
+        mine += self._forget_by_limits(t)
+        mine.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
+        self.events.emit_all(mine)
+        return events + mine
+
+    def _promote(self, oid: int, t: float, reasons: set[str], to_ltm: bool, out: list) -> None:
+        e = self.stm.get(oid)
+        if e is None:
+            e = self.stm[oid] = LayerEntry(oid, t, t, 1, set(reasons))
+            out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="stm"))
+        else:
+            e.rehearsals += 1
+            e.refreshed = t
+            e.reasons |= reasons
+        if to_ltm or e.rehearsals >= self.rules.ltm_rehearsals:
+            f = self.ltm.get(oid)
+            if f is None:
+                self.ltm[oid] = LayerEntry(oid, t, t, e.rehearsals, set(e.reasons))
+                out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="ltm"))
+            else:
+                f.refreshed = t
+                f.rehearsals = max(f.rehearsals + 1, e.rehearsals)
+                f.reasons |= e.reasons
+
+    def mark_interest(self, object_id, time: float, reason: str = "reach_target") -> bool:
+        """Promote a remembered object because the behaviour cares about it (e.g. a reach request).
+
+        ``reason`` is one of ``"reach_target"``, ``"looked_at"``, ``"moving"``, ``"user"``; a reach
+        target also enters LTM when ``rules.reach_to_ltm``. Returns False (and does nothing) when
+        the object is not remembered; errors for bad ids as in :meth:`believed`.
+        """
+        if reason not in REASONS:
+            raise ValueError(f"reason must be one of {REASONS}, got {reason!r}")
+        t = _check_time("time", time)
+        if self.store.believed(object_id) is None:
+            return False
+        out: list[MemoryEvent] = []
+        self._promote(int(object_id), t, {reason}, reason == "reach_target" and self.rules.reach_to_ltm, out)
+        self.events.emit_all(out)
+        return True
+
+    def _forget_by_limits(self, t: float) -> list[MemoryEvent]:
+        out: list[MemoryEvent] = []
+        st = self.store
+        n = st._n
+        # iconic layer: by time since seen, then capacity by recency (ties: smaller id kept)
+        ids, times = st._ids[:n], st._time[:n]
+        keep = np.isin(ids, np.fromiter(self._iconic, dtype=np.int64, count=len(self._iconic)))
+        r = self.retention["iconic"]
+        if r.max_age is not None:
+            keep &= (t - times) <= r.max_age
+        if r.capacity is not None and int(keep.sum()) > r.capacity:
+            alive = np.nonzero(keep)[0]
+            order = np.lexsort((ids[alive], -times[alive]))
+            keep[alive[order[r.capacity:]]] = False
+        new_iconic = set(ids[keep].tolist())
+        for oid in sorted(self._iconic - new_iconic):
+            out.append(MemoryEvent(t, EventKind.FORGOTTEN, oid, self.agent, layer="iconic"))
+        self._iconic = new_iconic
+        for name, layer in (("stm", self.stm), ("ltm", self.ltm)):
+            r = self.retention[name]
+            drop = [oid for oid, e in layer.items() if r.max_age is not None and t - e.refreshed > r.max_age]
+            for oid in drop:
+                del layer[oid]
+            if r.capacity is not None and len(layer) > r.capacity:
+                ranked = sorted(layer.values(), key=lambda e: (-e.refreshed, -e.rehearsals, e.object_id))
+                for e in ranked[r.capacity:]:
+                    del layer[e.object_id]
+                    drop.append(e.object_id)
+            out += [MemoryEvent(t, EventKind.FORGOTTEN, oid, self.agent, layer=name) for oid in drop]
+        gone = [oid for oid in st.known_ids() if oid not in self._iconic and oid not in self.stm and oid not in self.ltm]
+        if gone:
+            st._remove_rows(np.array([st._row[oid] for oid in gone]))
+        return out
+
+    def decay(self, time: float) -> list[MemoryEvent]:
+        """Apply every layer's age limit at ``time`` without a look."""
+        t = _check_time("time", time)
+        if self._last is not None and t < self._last:
+            raise ValueError(f"time must not go back: got {t!r} after {self._last!r}")
+        self._last = t
+        out = self._forget_by_limits(t)
+        out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
+        self.events.emit_all(out)
+        return out
+
+    # ---------------------------------------------------------------- queries
+    def layers_of(self, object_id) -> tuple[str, ...]:
+        """The layers holding ``object_id`` (empty if none)."""
+        oid = check_object_id(object_id)
+        return tuple(name for name, held in zip(LAYERS, (self._iconic, self.stm, self.ltm)) if oid in held)
+
+    def layer_ids(self, layer: str) -> list[int]:
+        """Ids held by ``layer`` ("iconic", "stm" or "ltm"), ascending."""
+        if layer not in LAYERS:
+            raise ValueError(f"layer must be one of {LAYERS}, got {layer!r}")
+        return sorted({"iconic": self._iconic, "stm": self.stm, "ltm": self.ltm}[layer])
+
+    def believed(self, object_id) -> Belief | None:
+        """As :meth:`IconicMemory.believed`; ``source`` is the first layer holding it
+        ("iconic", then "stm", then "ltm")."""
+        b = self.store.believed(object_id)
+        if b is None:
+            return None
+        layers = self.layers_of(object_id)
+        return Belief(b.object_id, b.p_in_view, b.time, b.distance_at_seeing, b.u_in_view, b.pixel_count,
+                      b.visibility, layers[0])
+
+    def forget(self, object_id=None) -> None:
+        """Drop one object from every layer (no event), or everything when None."""
+        self.store.forget(object_id)
+        if object_id is None:
+            self._iconic.clear()
+            self.stm.clear()
+            self.ltm.clear()
+            return
+        oid = check_object_id(object_id)
+        self._iconic.discard(oid)
+        self.stm.pop(oid, None)
+        self.ltm.pop(oid, None)
+
+    def known_ids(self) -> list[int]:
+        return self.store.known_ids()
+
+    def __len__(self) -> int:
+        return len(self.store)
+
+    def __contains__(self, object_id) -> bool:
+        return object_id in self.store
+
+    # Thin delegation: positions live in the store.
+    def believed_position(self, object_id, frame: str = "view", **transforms):
+        return self.store.believed_position(object_id, frame, **transforms)
+
+    def positions(self, frame: str = "view", **transforms):
+        return self.store.positions(frame, **transforms)
+
+    def observation(self, object_id):
+        return self.store.observation(object_id)
+
+    def observations(self):
+        return self.store.observations()
+
+    def most_recent(self, n: int | None = None):
+        return self.store.most_recent(n)
+
+    def id_of(self, name: str):
+        return self.store.id_of(name)
+
+    def believed_by_name(self, name: str):
+        oid = self.id_of(name)
+        return None if oid is None else self.believed(oid)
+
+    def age(self, object_id, time: float):
+        return self.store.age(object_id, time)
+
+    def sigmas(self, object_id, time: float):
+        return self.store.sigmas(object_id, time)
+
+    def covariance(self, object_id, time: float, frame: str = "view", **transforms):
+        return self.store.covariance(object_id, time, frame, **transforms)
+
+    def sample_position(self, object_id, rng, time: float, size: int | None = None, frame: str = "view",
+                        **transforms):
+        return self.store.sample_position(object_id, rng, time, size, frame, **transforms)
+
+    def subscribe(self, callback, kinds=None):
+        return self.events.subscribe(callback, kinds)
