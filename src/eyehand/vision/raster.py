@@ -178,15 +178,29 @@ def _clip_plane(src, n, dst, a, b, c, d):
 
 
 @numba.njit(cache=True)
-def render_kernel(V, F, v_start, v_count, f_start, f_count, oids, closed, center, radius, poses,
-                  excluded, world2eye, fx, fy, cx, cy, near, far, ids, depth, izbuf, P, XY, IZ,
-                  OC, poly_a, poly_b):
+def render_kernel(V, F, slots, spheres, poses, world2eye, cam, ids, depth, izbuf, PF, PI, poly):
     """Render all objects into ``ids`` (H, W) int32 and ``depth`` (H, W) float32.
 
-    Scratch: ``izbuf`` (H, W) float64, ``P`` (Nv, 3) float64, ``XY`` (Nv, 2) int64, ``IZ`` (Nv,)
-    float64, ``OC`` (Nv,) int32, ``poly_a``/``poly_b`` (16, 3) float64. Returns the number of
-    objects that survived frustum culling.
+    Parameters (few, because numba's dispatch cost grows with the argument count)
+    ----------
+    V : (Nv, 3) float64 object-frame vertices; F : (Nf, 3) int32 global vertex indices
+    slots : (N, 7) int64 per slot: v_start, v_count, f_start, f_count, id, closed, excluded
+    spheres : (N, 4) float64 bounding-sphere centre (object frame) and radius
+    poses : (N, 4, 4) object2world; world2eye : (4, 4)
+    cam : (6,) float64 fx, fy, cx, cy, near, far
+    izbuf : (H, W) float64 scratch 1/depth; PF : (Nv, 4) float64 scratch (view xyz, 1/y);
+    PI : (Nv, 3) int64 scratch (fixed-point u, v, outcode); poly : (2, 16, 3) float64 scratch
+
+    Returns the number of objects that survived frustum culling.
     """
+    fx = cam[0]
+    fy = cam[1]
+    cx = cam[2]
+    cy = cam[3]
+    near = cam[4]
+    far = cam[5]
+    poly_a = poly[0]
+    poly_b = poly[1]
     H, W = ids.shape
     for j in range(H):
         for i in range(W):
@@ -203,8 +217,8 @@ def render_kernel(V, F, v_start, v_count, f_start, f_count, oids, closed, center
     nz = 1.0 / math.sqrt(1.0 + tz * tz)
     M = np.empty((3, 4))
     drawn = 0
-    for s in range(len(oids)):
-        if excluded[s]:
+    for s in range(slots.shape[0]):
+        if slots[s, 6]:
             continue
         # object -> eye
         for r in range(3):
@@ -213,10 +227,10 @@ def render_kernel(V, F, v_start, v_count, f_start, f_count, oids, closed, center
                 for k in range(4):
                     acc += world2eye[r, k] * poses[s, k, c]
                 M[r, c] = acc
-        ccx = M[0, 0] * center[s, 0] + M[0, 1] * center[s, 1] + M[0, 2] * center[s, 2] + M[0, 3]
-        ccy = M[1, 0] * center[s, 0] + M[1, 1] * center[s, 1] + M[1, 2] * center[s, 2] + M[1, 3]
-        ccz = M[2, 0] * center[s, 0] + M[2, 1] * center[s, 1] + M[2, 2] * center[s, 2] + M[2, 3]
-        rad = radius[s] * 1.000001
+        ccx = M[0, 0] * spheres[s, 0] + M[0, 1] * spheres[s, 1] + M[0, 2] * spheres[s, 2] + M[0, 3]
+        ccy = M[1, 0] * spheres[s, 0] + M[1, 1] * spheres[s, 1] + M[1, 2] * spheres[s, 2] + M[1, 3]
+        ccz = M[2, 0] * spheres[s, 0] + M[2, 1] * spheres[s, 1] + M[2, 2] * spheres[s, 2] + M[2, 3]
+        rad = spheres[s, 3] * 1.000001
         # signed distances to the frustum planes (positive = outside)
         dR = (ccx - tx * ccy) * nx
         dL = (-ccx - tx * ccy) * nx
@@ -229,43 +243,43 @@ def render_kernel(V, F, v_start, v_count, f_start, f_count, oids, closed, center
         drawn += 1
         inside = (dR < -rad and dL < -rad and dT < -rad and dB < -rad and dN < -rad
                   and dF < -rad)
-        oid = oids[s]
-        cull = closed[s]
-        v0 = v_start[s]
-        for v in range(v0, v0 + v_count[s]):
+        oid = np.int32(slots[s, 4])
+        cull = slots[s, 5] != 0
+        v0 = slots[s, 0]
+        for v in range(v0, v0 + slots[s, 1]):
             x = M[0, 0] * V[v, 0] + M[0, 1] * V[v, 1] + M[0, 2] * V[v, 2] + M[0, 3]
             y = M[1, 0] * V[v, 0] + M[1, 1] * V[v, 1] + M[1, 2] * V[v, 2] + M[1, 3]
             z = M[2, 0] * V[v, 0] + M[2, 1] * V[v, 1] + M[2, 2] * V[v, 2] + M[2, 3]
-            P[v, 0] = x
-            P[v, 1] = y
-            P[v, 2] = z
+            PF[v, 0] = x
+            PF[v, 1] = y
+            PF[v, 2] = z
             if inside:
-                OC[v] = 0
+                PI[v, 2] = 0
             else:
-                OC[v] = _outcode(x, y, z, near, far, tx, tz, gx, gz)
+                PI[v, 2] = _outcode(x, y, z, near, far, tx, tz, gx, gz)
             if y > 0.0:
                 iy = 1.0 / y
-                IZ[v] = iy
-                XY[v, 0] = _fix(cx + fx * x * iy)
-                XY[v, 1] = _fix(cy - fy * z * iy)
-        f0 = f_start[s]
-        for f in range(f0, f0 + f_count[s]):
+                PF[v, 3] = iy
+                PI[v, 0] = _fix(cx + fx * x * iy)
+                PI[v, 1] = _fix(cy - fy * z * iy)
+        f0 = slots[s, 2]
+        for f in range(f0, f0 + slots[s, 3]):
             a = F[f, 0]
             b = F[f, 1]
             c = F[f, 2]
             if not inside:
-                oa = OC[a]
-                ob = OC[b]
-                oc = OC[c]
+                oa = PI[a, 2]
+                ob = PI[b, 2]
+                oc = PI[c, 2]
                 if (oa & ob & oc) & _REJECTMASK:
                     continue
                 if (oa | ob | oc) & _CLIPMASK:
                     # clip in view space against the near plane and the guard band
                     for q in range(3):
                         vv = a if q == 0 else (b if q == 1 else c)
-                        poly_a[q, 0] = P[vv, 0]
-                        poly_a[q, 1] = P[vv, 1]
-                        poly_a[q, 2] = P[vv, 2]
+                        poly_a[q, 0] = PF[vv, 0]
+                        poly_a[q, 1] = PF[vv, 1]
+                        poly_a[q, 2] = PF[vv, 2]
                     n = 3
                     n = _clip_plane(poly_a, n, poly_b, 0.0, 1.0, 0.0, -near)
                     n = _clip_plane(poly_b, n, poly_a, -1.0, gx, 0.0, 0.0)
@@ -288,8 +302,8 @@ def render_kernel(V, F, v_start, v_count, f_start, f_count, oids, closed, center
                                     _fix(cy - fy * poly_b[q + 1, 2] * iy2), iy2,
                                     cull, oid, W, H, ids, izbuf, depth, iz_far, iz_near)
                     continue
-            _raster_tri(XY[a, 0], XY[a, 1], IZ[a], XY[b, 0], XY[b, 1], IZ[b],
-                        XY[c, 0], XY[c, 1], IZ[c], cull, oid, W, H, ids, izbuf, depth,
+            _raster_tri(PI[a, 0], PI[a, 1], PF[a, 3], PI[b, 0], PI[b, 1], PF[b, 3],
+                        PI[c, 0], PI[c, 1], PF[c, 3], cull, oid, W, H, ids, izbuf, depth,
                         iz_far, iz_near)
     return drawn
 
@@ -302,3 +316,37 @@ def world_vertices_kernel(V, v_start, v_count, poses, out):
             for r in range(3):
                 out[v, r] = (poses[s, r, 0] * V[v, 0] + poses[s, r, 1] * V[v, 1]
                              + poses[s, r, 2] * V[v, 2] + poses[s, r, 3])
+
+
+@numba.njit(cache=True)
+def world2eye_checked(eye2world, out):
+    """Check ``eye2world`` (finite, rigid within 1e-6) and write its inverse into ``out``.
+
+    Returns 0 if good, 1 if not finite, 2 if not a rigid transform (the caller raises).
+    """
+    for r in range(4):
+        for c in range(4):
+            if not math.isfinite(eye2world[r, c]):
+                return 1
+    for r in range(3):
+        for c in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += eye2world[r, k] * eye2world[c, k]
+            if abs(acc - (1.0 if r == c else 0.0)) > 1e-6:
+                return 2
+    R = eye2world
+    det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1])
+           - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+           + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
+    if det <= 0.0 or R[3, 0] != 0.0 or R[3, 1] != 0.0 or R[3, 2] != 0.0 or R[3, 3] != 1.0:
+        return 2
+    for r in range(3):
+        for c in range(3):
+            out[r, c] = R[c, r]
+        out[r, 3] = -(R[0, r] * R[0, 3] + R[1, r] * R[1, 3] + R[2, r] * R[2, 3])
+    out[3, 0] = 0.0
+    out[3, 1] = 0.0
+    out[3, 2] = 0.0
+    out[3, 3] = 1.0
+    return 0

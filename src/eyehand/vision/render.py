@@ -79,21 +79,35 @@ class BuiltinRenderer:
         self.camera = Camera() if camera is None else camera
         if not isinstance(self.camera, Camera):
             raise ValueError(f"camera must be a Camera, got {camera!r}")
-        self._izbuf = np.zeros(self.camera.shape, dtype=np.float64)
-        self._poly_a = np.zeros((16, 3))
-        self._poly_b = np.zeros((16, 3))
+        c = self.camera
+        self._cam = np.array([c.fx, c.fy, c.cx, c.cy, c.near, c.far])
+        self._izbuf = np.zeros(c.shape, dtype=np.float64)
+        self._poly = np.zeros((2, 16, 3))
+        self._w2e = np.eye(4)
         self._nv = -1
+        self._version = None
+        self._scene = None
         self.objects_drawn = 0
         """Objects that survived frustum culling in the last frame."""
 
-    def _scratch(self, nv: int) -> None:
+    def _prepare(self, scene) -> None:
+        pk = scene.packed()
+        nv = len(pk["vertices"])
         if nv > self._nv:
             n = max(nv, 16)
-            self._P = np.zeros((n, 3))
-            self._XY = np.zeros((n, 2), dtype=np.int64)
-            self._IZ = np.zeros(n)
-            self._OC = np.zeros(n, dtype=np.int32)
+            self._PF = np.zeros((n, 4))
+            self._PI = np.zeros((n, 3), dtype=np.int64)
             self._nv = n
+        self._slots = np.ascontiguousarray(np.column_stack([
+            pk["v_start"], pk["v_count"], pk["f_start"], pk["f_count"], pk["ids"],
+            pk["closed"], np.zeros(len(pk["ids"]))]).astype(np.int64).reshape(-1, 7))
+        self._spheres = np.ascontiguousarray(
+            np.column_stack([pk["center"], pk["radius"]]).reshape(-1, 4))
+        self._V = pk["vertices"]
+        self._F = pk["faces"]
+        self._version = scene.geometry_version
+        self._scene = scene
+        self._excluded = ()
 
     def render(self, scene, eye2world, exclude_ids=(), out=None):
         """Render ``scene`` from ``eye2world`` (4, 4); return ``(ids, depth)``.
@@ -110,17 +124,23 @@ class BuiltinRenderer:
         ids : (H, W) int32, 0 = background, row 0 = top
         depth : (H, W) float32, metres along the view axis, +inf on background
         """
-        T = check_eye2world(eye2world)
+        T = np.asarray(eye2world, dtype=np.float64)
+        if T.shape != (4, 4):
+            raise ValueError(f"eye2world must have shape (4, 4), got {T.shape}")
+        bad = self._raster.world2eye_checked(T, self._w2e)
+        if bad:
+            check_eye2world(T)  # raises with the message
+            raise ValueError(f"eye2world must be a rigid transform, got {T.tolist()}")
         ids, depth = _check_out(out, self.camera)
-        pk = scene.packed()
-        self._scratch(len(pk["vertices"]))
-        excl = scene.slot_mask(exclude_ids)
-        c = self.camera
+        if scene is not self._scene or scene.geometry_version != self._version:
+            self._prepare(scene)
+        excl = tuple(exclude_ids)
+        if excl != self._excluded:
+            self._slots[:, 6] = scene.slot_mask(excl)
+            self._excluded = excl
         self.objects_drawn = self._raster.render_kernel(
-            pk["vertices"], pk["faces"], pk["v_start"], pk["v_count"], pk["f_start"],
-            pk["f_count"], pk["ids"], pk["closed"], pk["center"], pk["radius"], scene.poses,
-            excl, world2eye_from(T), c.fx, c.fy, c.cx, c.cy, c.near, c.far, ids, depth,
-            self._izbuf, self._P, self._XY, self._IZ, self._OC, self._poly_a, self._poly_b)
+            self._V, self._F, self._slots, self._spheres, scene.poses, self._w2e, self._cam,
+            ids, depth, self._izbuf, self._PF, self._PI, self._poly)
         return ids, depth
 
     def close(self) -> None:

@@ -13,6 +13,8 @@ partly hidden object has a truncated box, so its estimate is worse (both kept, a
 """
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -155,16 +157,33 @@ def box_centers_in_view(box: np.ndarray, dep: np.ndarray, camera: Camera) -> np.
     return camera.unproject(u_c, v_c, d_c)
 
 
+@numba.njit(cache=True)
+def spherical_of_boxes(box, dep, fx, fy, cx, cy, out):
+    """Box centres -> (distance, azimuth, elevation) rows of ``out`` (n, 3), view frame."""
+    for r in range(box.shape[0]):
+        d = 0.5 * (dep[r, 0] + dep[r, 1])
+        x = d * (0.5 * (box[r, 1] + box[r, 2] + 1.0) - cx) / fx
+        z = d * (cy - 0.5 * (box[r, 3] + box[r, 4] + 1.0)) / fy
+        h = math.hypot(x, d)
+        out[r, 0] = math.sqrt(x * x + d * d + z * z)
+        out[r, 1] = math.atan2(x, d)
+        out[r, 2] = math.atan2(z, h)
+
+
 def observations_from_boxes(oids, box, dep, camera: Camera, time: float,
                             min_pixels: int = DEFAULT_MIN_PIXELS) -> dict[int, Observation]:
-    """Observations for the ids covering at least ``min_pixels`` pixels."""
+    """Observations for the ids covering at least ``min_pixels`` pixels (same numbers as
+    ``spherical_from_cartesian(box_centers_in_view(...))``, computed in one numba pass)."""
     keep = box[:, 0] >= min_pixels
-    if not np.any(keep):
+    if not keep.all():
+        oids, box, dep = oids[keep], box[keep], dep[keep]
+    if len(oids) == 0:
         return {}
-    sph = spherical_from_cartesian(box_centers_in_view(box[keep], dep[keep], camera))
+    sph = np.empty((len(oids), 3))
+    spherical_of_boxes(box, dep, camera.fx, camera.fy, camera.cx, camera.cy, sph)
     t = float(time)
-    return {int(i): Observation(int(i), float(s[1]), float(s[2]), float(s[0]), t, int(c))
-            for i, s, c in zip(oids[keep], sph, box[keep, 0])}
+    return {i: Observation(i, s[1], s[2], s[0], t, c)
+            for i, s, c in zip(oids.tolist(), sph.tolist(), box[:, 0].tolist())}
 
 
 def _check_min_pixels(min_pixels) -> int:
