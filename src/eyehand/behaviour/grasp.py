@@ -1,0 +1,81 @@
+"""Grasp points: where on an object the hand goes (true geometry, and as the agent perceives it).
+
+A reach ends at a grasp point on the object's surface, not at its centre: for an upright glass
+(cylinder) its side at mid-height, on the side facing the reaching shoulder. The *true* point is
+used only to score a reach; the agent plans from its *perceived* point:
+
+- from an inspection image (a narrow, high-acuity view toward the object): the visible surface
+  pixels of the object are back-projected with the depth buffer; the band at mid-height of their
+  vertical extent is kept, and its point nearest the shoulder (horizontally) is the grasp point;
+- from memory: the remembered position (box centre of an earlier look) moved horizontally toward
+  the shoulder by the object's known half-width. It inherits the memory estimate's error.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def _horizontal_unit(v) -> np.ndarray:
+    h = np.array([v[0], v[1], 0.0])
+    n = np.linalg.norm(h)
+    return h / n if n > 1e-9 else np.array([0.0, -1.0, 0.0])
+
+
+def object_half_width(obj) -> float:
+    """Horizontal half-width the agent knows an object by (its kind, not its position)."""
+    p = obj.params
+    if obj.shape in ("cylinder", "sphere"):
+        return float(p["radius"])
+    if obj.shape == "box":
+        return 0.5 * float(min(p["extents"][0], p["extents"][1]))
+    if obj.shape == "capsule":
+        return float(p["radius"])
+    V = obj.mesh.vertices
+    return 0.25 * float(np.ptp(V[:, 0]) + np.ptp(V[:, 1]))
+
+
+def true_grasp_point(obj, object2world: np.ndarray, p_shoulder_in_world) -> np.ndarray:
+    """The object's grasp point in the world for a hand coming from ``p_shoulder_in_world``."""
+    c = object2world[:3, 3]
+    toward = _horizontal_unit(np.asarray(p_shoulder_in_world) - c)
+    p = obj.params
+    if obj.shape == "cylinder":
+        return c + float(p["radius"]) * toward
+    if obj.shape == "sphere":
+        return c + float(p["radius"]) * toward
+    if obj.shape == "box":
+        # the ray from the centre toward the shoulder leaves the box through one of its faces
+        R = object2world[:3, :3]
+        d_local = R.T @ toward
+        half = 0.5 * np.asarray(p["extents"], dtype=float)
+        with np.errstate(divide="ignore"):
+            s = np.min(np.where(np.abs(d_local) > 1e-12, half / np.abs(d_local), np.inf))
+        return c + s * toward
+    V = obj.mesh.vertices @ object2world[:3, :3].T + c  # generic: nearest vertex near mid-height
+    zmid = 0.5 * (V[:, 2].min() + V[:, 2].max())
+    band = V[np.abs(V[:, 2] - zmid) <= 0.25 * np.ptp(V[:, 2]) + 1e-9]
+    d = np.linalg.norm((band - np.asarray(p_shoulder_in_world))[:, :2], axis=1)
+    return band[int(np.argmin(d))].copy()
+
+
+def perceived_grasp_point(P_surface_in_world: np.ndarray, p_shoulder_in_world) -> np.ndarray | None:
+    """Grasp point from the visible surface points (n, 3) of one object, or None if too few."""
+    P = np.asarray(P_surface_in_world, dtype=float)
+    if P.shape[0] < 3:
+        return None
+    z0, z1 = P[:, 2].min(), P[:, 2].max()
+    zmid = 0.5 * (z0 + z1)
+    band = P[np.abs(P[:, 2] - zmid) <= max(0.004, 0.08 * (z1 - z0))]
+    if band.shape[0] == 0:
+        band = P
+    d = np.linalg.norm((band - np.asarray(p_shoulder_in_world))[:, :2], axis=1)
+    k = np.argsort(d)[: max(1, min(3, band.shape[0]))]  # a few nearest pixels: less quantisation noise
+    out = band[k].mean(axis=0)
+    out[2] = zmid
+    return out
+
+
+def remembered_grasp_point(p_believed_in_world, half_width: float, p_shoulder_in_world) -> np.ndarray:
+    """Grasp point from a remembered (box-centre) position and the object's known half-width."""
+    c = np.asarray(p_believed_in_world, dtype=float)
+    return c + half_width * _horizontal_unit(np.asarray(p_shoulder_in_world) - c)

@@ -1,0 +1,89 @@
+"""Phases and statuses of a reach request (method.md section 6), and the request object."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+
+class Phase(str, Enum):
+    """What the agent is doing for a reach request. Values are the names used in summaries."""
+
+    LOOK = "look"  # gaze goes to the target; the hand starts ``hand_delay`` later
+    VISUAL_REACH = "visual_reach"  # visual model (Eq. 2) + corrector, toward the perceived grasp point
+    CORRECTION = "correction"  # the slow final part: re-inspect, corrective sub-movement
+    MEMORY_REACH = "memory_reach"  # memory model (Eq. 1) toward the remembered place, gaze turning to it
+    LOOK_AROUND = "look_around"  # remembered place covered: lean to look from another angle
+    RETRACT = "retract"  # arm back to rest
+    SEARCH = "search"  # head scan over +-90 deg of the chest's forward direction
+    DONE = "done"
+
+
+class Status(str, Enum):
+    REACHED = "reached"
+    NOT_FOUND = "not_found"
+    OUT_OF_REACH = "out_of_reach"
+    CANCELLED = "cancelled"
+
+
+@dataclass(eq=False)
+class ReachRequest:
+    """A request returned by ``agent.reach(target)``; the world loop fills it in.
+
+    Attributes
+    ----------
+    target : str
+        Name of the object to reach.
+    hand : str or None
+        ``"right"``/``"left"``; chosen by the agent when None at request time.
+    status : Status or None
+        None while running.
+    timeline : list of (time, Phase)
+        Every phase entered, with the simulation time it began.
+    retarget_distance : float or None
+        For a memory reach that re-targeted: true hand-to-grasp-point distance (m) at that moment.
+    final_error : float or None
+        True hand-to-grasp-point distance (m) when the request ended.
+    """
+
+    agent: str
+    target: str
+    target_id: int
+    requested_at: float
+    hand: str | None = None
+    status: Status | None = None
+    phase: Phase | None = None
+    timeline: list = field(default_factory=list)
+    retarget_distance: float | None = None
+    final_error: float | None = None
+    ended_at: float | None = None
+    notes: list = field(default_factory=list)
+    _cancel: bool = False
+
+    @property
+    def done(self) -> bool:
+        return self.status is not None
+
+    def cancel(self) -> None:
+        """Ask the agent to stop: the arm retracts and the status becomes ``cancelled``."""
+        if self.status is None:
+            self._cancel = True
+
+    def enter(self, phase: Phase, t: float) -> None:
+        self.phase = phase
+        self.timeline.append((float(t), phase))
+
+    def phases(self) -> list[str]:
+        return [p.value for _, p in self.timeline]
+
+    def as_dict(self) -> dict:
+        return {
+            "target": self.target,
+            "hand": self.hand,
+            "status": None if self.status is None else self.status.value,
+            "requested_at": round(self.requested_at, 6),
+            "ended_at": None if self.ended_at is None else round(self.ended_at, 6),
+            "timeline": [[round(t, 6), p.value] for t, p in self.timeline],
+            "final_error_m": None if self.final_error is None else round(self.final_error, 6),
+            "retarget_distance_m": None if self.retarget_distance is None else round(self.retarget_distance, 6),
+            "notes": list(self.notes),
+        }

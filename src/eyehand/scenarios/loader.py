@@ -1,0 +1,171 @@
+"""Scenarios are data: built-in ones by name, or a TOML file a user writes.
+
+Schema (every key is checked; an unknown or misspelt key is an error naming the key and line):
+
+```toml
+[world]            # dt (s, default 1/60), duration (s), seed (int, default 0)
+[[objects]]        # name, shape (box|sphere|cylinder|capsule|mesh), position [x,y,z] m,
+                   # heading_deg, and the shape's size: extents | radius | radius+height |
+                   # p0+p1+radius | path
+[[agents]]         # name, height (m), posture (seated|standing), position [x,y], heading_deg,
+                   # hand (right|left), memory (iconic|layered), attention (passive|normal|active),
+                   # gaze [azimuth, elevation] deg (initial line of sight, chest frame)
+[[events]]         # see eyehand.world.script: at | when (+delay), do, and the action's keys
+[expect.AGENT]     # optional: status, phases (the expected outcome, for checks)
+```
+
+``bar-crowd`` is generated (``crowd_scenario(n_agents, seed)``), the rest are TOML files in
+``scenarios/builtin``.
+"""
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from ..world.script import check_entry
+
+TOP_KEYS = {"world", "objects", "agents", "events", "expect"}
+WORLD_KEYS = {"dt", "duration", "seed"}
+OBJECT_KEYS = {"name", "shape", "position", "heading_deg", "extents", "radius", "height", "p0", "p1", "path"}
+AGENT_KEYS = {"name", "height", "posture", "position", "heading_deg", "hand", "memory", "attention", "gaze"}
+EXPECT_KEYS = {"status", "phases"}
+GENERATED = ("bar-crowd",)
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be loaded; the message names the key (and line, for files)."""
+
+
+def builtin_names() -> list[str]:
+    files = resources.files("eyehand.scenarios").joinpath("builtin")
+    names = sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+    return names + list(GENERATED)
+
+
+def _line_of(text: str, key: str) -> str:
+    if not text:
+        return ""
+    pat = re.compile(rf"^\s*{re.escape(key)}\s*=|^\s*\[+\s*{re.escape(key)}\s*\]+|[{{,]\s*{re.escape(key)}\s*=", re.M)
+    m = pat.search(text)
+    return f" (line {text.count(chr(10), 0, m.start()) + 1})" if m else ""
+
+
+def _check_keys(table: dict, allowed: set, where: str, text: str) -> None:
+    for k in table:
+        if k not in allowed:
+            raise ScenarioError(f"{where}: unknown key {k!r}{_line_of(text, k)}; allowed: {', '.join(sorted(allowed))}")
+
+
+def _num(v, where, key, text, positive=False, nonneg=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ScenarioError(f"{where}: {key} = {v!r}{_line_of(text, key)} must be a finite number")
+    if positive and v <= 0:
+        raise ScenarioError(f"{where}: {key} = {v!r}{_line_of(text, key)} must be positive")
+    if nonneg and v < 0:
+        raise ScenarioError(f"{where}: {key} = {v!r}{_line_of(text, key)} must not be negative")
+    return float(v)
+
+
+def validate(data: dict, text: str = "", source: str = "scenario") -> dict:
+    """Check a scenario dict (as parsed from TOML); returns it. Raises ScenarioError."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: a scenario must be a table")
+    _check_keys(data, TOP_KEYS, source, text)
+    w = data.get("world", {})
+    _check_keys(w, WORLD_KEYS, f"{source} [world]", text)
+    if "dt" in w:
+        _num(w["dt"], f"{source} [world]", "dt", text, positive=True)
+    if "duration" in w:
+        _num(w["duration"], f"{source} [world]", "duration", text, nonneg=True)
+    if "seed" in w and (isinstance(w["seed"], bool) or not isinstance(w["seed"], int) or w["seed"] < 0):
+        raise ScenarioError(f"{source} [world]: seed = {w['seed']!r}{_line_of(text, 'seed')} must be a non-negative integer")
+    for i, o in enumerate(data.get("objects", [])):
+        where = f"{source} [[objects]] #{i + 1}"
+        _check_keys(o, OBJECT_KEYS, where, text)
+        for k in ("name", "shape", "position"):
+            if k not in o:
+                raise ScenarioError(f"{where}: missing key {k!r}")
+        for k in ("radius", "height"):
+            if k in o:
+                _num(o[k], where, k, text, positive=True)
+    for i, a in enumerate(data.get("agents", [])):
+        where = f"{source} [[agents]] #{i + 1}"
+        _check_keys(a, AGENT_KEYS, where, text)
+        if "name" not in a:
+            raise ScenarioError(f"{where}: missing key 'name'")
+        if "height" in a:
+            _num(a["height"], where, "height", text, positive=True)
+    for i, e in enumerate(data.get("events", [])):
+        where = f"{source} [[events]] #{i + 1}"
+        try:
+            check_entry(e, where)
+        except ValueError as exc:
+            bad = re.findall(r"key\(s\) ([\w, ]+)|do = '(\w+)'|(at|delay) = ", str(exc))
+            key = next((x for t in bad for x in t if x), "")
+            raise ScenarioError(f"{exc}{_line_of(text, key.split(',')[0].strip()) if key else ''}") from None
+    for agent, exp in data.get("expect", {}).items():
+        if not isinstance(exp, dict):
+            raise ScenarioError(f"{source} [expect.{agent}] must be a table")
+        _check_keys(exp, EXPECT_KEYS, f"{source} [expect.{agent}]", text)
+    return data
+
+
+def load(name_or_path: str, *, agents: int | None = None, seed: int = 0) -> dict:
+    """A scenario dict from a built-in name or a TOML path (validated)."""
+    if name_or_path == "bar-crowd":
+        from .crowd import crowd_scenario
+
+        return crowd_scenario(agents if agents is not None else 20, seed=seed)
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise ScenarioError(f"scenario file {str(p)!r} does not exist")
+        text = p.read_text(encoding="utf-8")
+        source = str(p)
+    else:
+        files = resources.files("eyehand.scenarios").joinpath("builtin")
+        f = files.joinpath(f"{name_or_path}.toml")
+        if not f.is_file():
+            raise ScenarioError(f"unknown scenario {name_or_path!r}; built-in: {', '.join(builtin_names())}")
+        text = f.read_text(encoding="utf-8")
+        source = name_or_path
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    data = validate(data, text, source)
+    data.setdefault("name", p.stem if p.suffix == ".toml" else name_or_path)
+    return data
+
+
+def build_world(data: dict, *, seed: int | None = None, renderer: str | None = None, record: bool = True):
+    """A World populated from a validated scenario dict (objects, agents, events)."""
+    import numpy as np
+
+    from ..world import World
+
+    w = data.get("world", {})
+    world = World(seed=int(seed if seed is not None else w.get("seed", 0)), dt=float(w.get("dt", 1.0 / 60.0)),
+                  renderer=renderer, record=record)
+    for o in data.get("objects", []):
+        size = {k: o[k] for k in ("extents", "radius", "height", "p0", "p1", "path") if k in o}
+        world.add_object(o["name"], o["shape"], position=o["position"], heading_deg=o.get("heading_deg", 0.0), **size)
+    for a in data.get("agents", []):
+        ag = world.add_agent(a["name"], height=a.get("height", 1.75), position=a.get("position", (0.0, 0.0)),
+                             heading=np.radians(a.get("heading_deg", 0.0)), posture_name=a.get("posture", "seated"),
+                             hand=a.get("hand", "right"), memory=a.get("memory", "layered"),
+                             attention=a.get("attention", "passive"))
+        if "gaze" in a:
+            az, el = a["gaze"]
+            ag.set_gaze_now(np.radians(az), np.radians(el))
+    world._update_body_poses()
+    for i, e in enumerate(data.get("events", [])):
+        world.script.add(e, where=f"[[events]] #{i + 1}")
+    return world
+
+
+def duration(data: dict) -> float:
+    return float(data.get("world", {}).get("duration", 10.0))

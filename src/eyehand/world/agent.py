@@ -1,0 +1,260 @@
+"""An agent: a body, an eye, a memory, an attention level, and the reach behaviour.
+
+The agent never reads an object's true position from the scene to plan. It plans from its
+percepts (its own renders) and its memory. True positions are used only to *score* a reach
+(``final_error``) and for telemetry (belief vs truth).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..behaviour.phases import Phase, ReachRequest, Status
+from ..body import (
+    build_humanoid,
+    eye2world,
+    forward_kinematics,
+    place,
+    point_in_world,
+    posture,
+    shoulder2world,
+)
+from ..transforms import apply, invert, look_rotation, transform
+from ..validate import check_choice, check_finite_array
+
+HANDS = ("right", "left")
+
+
+class Agent:
+    """One virtual human in a :class:`~eyehand.world.World`. Create it with ``world.add_agent``.
+
+    The agent's public API: :meth:`reach`, :meth:`look_at`, :meth:`walk_to`, :meth:`forget`,
+    :attr:`attention`, :attr:`memory`, :attr:`percept`, :attr:`requests`.
+    """
+
+    def __init__(self, world, name: str, *, height: float = 1.75, position=(0.0, 0.0), heading: float = 0.0,
+                 posture_name: str = "seated", hand: str = "right", memory: str = "layered",
+                 attention: str = "passive", params=None):
+        from ..behaviour.controller import BehaviourParams, ReachController
+        from ..behaviour.gaze import GazeController
+
+        self.world = world
+        self.name = name
+        self.model = build_humanoid(height)
+        self.posture_name = check_choice("posture", posture_name, ("standing", "seated"))
+        self.dominant_hand = check_choice("hand", hand, HANDS)
+        self.q = posture(self.model, self.posture_name)
+        self.q_rest = self.q.copy()
+        xy = check_finite_array("position", position, (2,))
+        self.root2world = place(self.model, xy, float(heading), self.posture_name)
+        self.frames2world = forward_kinematics(self.model, self.q, self.root2world)
+        self.eye2world = eye2world(self.model, self.frames2world)
+        self.gaze = GazeController(self.model)
+        self.params = params if params is not None else BehaviourParams()
+        self.memory = world._make_memory(memory, self)
+        self.attention_level = attention
+        self.percept = None
+        self.n_renderings = 0
+        self.vision_seconds = 0.0
+        self.requests: list[ReachRequest] = []
+        self.controller = ReachController(self)
+        self.rng = world._agent_rng(name)
+        self.look_target = None  # (kind, value) the gaze tracks outside reaching
+        self.walk = None  # (start_xy, goal_xy, t0, t1, heading_goal)
+        self.body_ids: np.ndarray = np.zeros(0, dtype=np.int64)
+        self.body_frames: np.ndarray = np.zeros(0, dtype=np.int64)
+        self.head_id = 0
+        self.events: list = []  # (time, kind, object_name)
+
+    # ------------------------------------------------------------------ requests (public API)
+    def reach(self, target: str, hand: str | None = None) -> ReachRequest:
+        """Ask the agent to reach for the object named ``target`` with ``hand`` (None: it chooses).
+
+        A running request is cancelled first (status ``cancelled``). Returns the new request.
+        """
+        obj = self.world._object_by_name(target)
+        if hand is not None:
+            check_choice("hand", hand, HANDS)
+        for r in self.requests:
+            if not r.done:
+                r.cancel()
+        req = ReachRequest(agent=self.name, target=obj.name, target_id=obj.object_id,
+                           requested_at=self.world.time, hand=hand)
+        self.requests.append(req)
+        self.controller.submit(req)
+        return req
+
+    def look_at(self, target) -> None:
+        """Look at an object or agent (by name: where it is perceived or remembered), a world point
+        (3,), or a direction ``("direction", azimuth_deg, elevation_deg)`` in the chest frame."""
+        if isinstance(target, str):
+            if target in self.world.agents:
+                self.look_target = ("agent", target)
+            else:
+                self.look_target = ("object", self.world._object_by_name(target).object_id)
+        elif isinstance(target, tuple) and len(target) == 3 and target[0] == "direction":
+            az = float(check_finite_array("azimuth", target[1], ()))
+            el = float(check_finite_array("elevation", target[2], ()))
+            self.look_target = ("direction", (np.radians(az), np.radians(el)))
+        else:
+            self.look_target = ("point", check_finite_array("look target", target, (3,)))
+        self._aim_gaze_at_look_target(self.world.time)
+
+    def walk_to(self, xy, speed: float = 1.2, heading: float | None = None) -> None:
+        """Walk (standing) to world ``xy`` at ``speed`` m/s, then turn to ``heading`` (rad) if given."""
+        xy = check_finite_array("walk target", xy, (2,))
+        if not np.isfinite(speed) or speed <= 0:
+            raise ValueError(f"speed must be positive, got {speed!r}")
+        start = self.root2world[:2, 3].copy()
+        dist = float(np.linalg.norm(xy - start))
+        t0 = self.world.time
+        self.walk = (start, xy, t0, t0 + dist / speed, heading)
+
+    def forget(self, target: str | None = None) -> None:
+        """Forget one object (by name) or everything."""
+        if target is None:
+            self.memory.forget()
+        else:
+            self.memory.forget(self.world._object_by_name(target).object_id)
+
+    @property
+    def attention(self) -> str:
+        return self.attention_level
+
+    @attention.setter
+    def attention(self, level: str) -> None:
+        self.world.scheduler.set_level(self.name, level)
+        self.attention_level = level
+
+    def set_gaze_now(self, azimuth: float, elevation: float) -> None:
+        """Set the line of sight at once (no movement), in the chest frame, rad: the head carries
+        70% of the azimuth (and 52% of an upward, 8% of a downward elevation), the eyes the rest."""
+        m, q = self.model, self.q
+        az = float(check_finite_array("azimuth", azimuth, ()))
+        el = float(check_finite_array("elevation", elevation, ()))
+        lo, hi = m.limits("neck_yaw")
+        neck = min(max(0.7 * az, lo), hi)
+        lo, hi = m.limits("neck_pitch")
+        pitch = min(max((0.52 if el > 0 else 0.08) * el, lo), hi)
+        q[m.index("neck_yaw")] = neck
+        q[m.index("neck_pitch")] = pitch
+        for s in ("_r", "_l"):
+            q[m.index("eye_yaw" + s)] = np.clip(az - neck, *m.limits("eye_yaw" + s))
+            q[m.index("eye_pitch" + s)] = np.clip(el - pitch, *m.limits("eye_pitch" + s))
+        forward_kinematics(m, q, self.root2world, out=self.frames2world)
+        self.eye2world = eye2world(m, self.frames2world)
+        self.gaze.reset(q)
+
+    # ------------------------------------------------------------------ geometry helpers
+    def shoulder_in_world(self, side: str) -> np.ndarray:
+        return shoulder2world(self.model, self.frames2world, side)[:3, 3].copy()
+
+    def hand_point_in_world(self, side: str) -> np.ndarray:
+        """The hand's contact point (palm), the end point that grasping aims at."""
+        seg = "hand_r" if side == "right" else "hand_l"
+        return point_in_world(self.model, self.frames2world, seg, self.params.palm_in_hand(self.model))
+
+    def believed_in_world(self, object_id: int):
+        b = self.memory.believed(object_id)
+        if b is None:
+            return None
+        return apply(self.eye2world, b.p_in_view)
+
+    def seen_now(self, object_id: int):
+        """Observation of ``object_id`` in the latest percept if that percept is fresh, else None."""
+        p = self.percept
+        if p is None or p.time < self.world.time - self.world.scheduler.interval(self.name) - 1e-9:
+            return None
+        return p.observations.get(object_id)
+
+    # ------------------------------------------------------------------ stages (called by World)
+    def perceive(self, t: float) -> None:
+        w = self.world
+        percept = w._vision.perceive(w.scene, self.eye2world, t, exclude_ids=(self.head_id,))
+        self.percept = percept
+        self.n_renderings += 1
+        self.vision_seconds += percept.elapsed
+        for ev in self.memory.observe(percept, t, self.eye2world, view=percept) or ():
+            self._record_event(ev)
+
+    def inspect(self, object_id: int, t: float):
+        """A narrow, high-acuity look toward ``object_id``'s perceived direction (covert attention).
+
+        Returns the visible surface points of the object in the world (n, 3), or None if it is
+        not seen there. Counts as a rendering.
+        """
+        b = self.memory.believed(object_id)
+        if b is None:
+            return None
+        p_eye = self.eye2world[:3, 3]
+        d = apply(self.eye2world, b.p_in_view) - p_eye
+        look = transform(look_rotation(d), p_eye)
+        P = self.world._vision.surface_points(self.world.scene, look, object_id, exclude_ids=(self.head_id,))
+        self.n_renderings += 1
+        return P
+
+    def decide(self, t: float) -> None:
+        self.controller.decide(t)
+        if self.controller.active is None and self.look_target is not None and self.look_target[0] in ("agent", "object"):
+            # keep tracking a look target whenever it is seen again
+            self._aim_gaze_at_look_target(t, only_if_seen=True)
+
+    def act(self, t: float, dt: float) -> None:
+        old_eye = self.eye2world
+        q = self.q
+        self.controller.act(t, q)
+        self._walk_step(t, q)
+        q[:] = self.gaze.update(t, q, self.frames2world)
+        forward_kinematics(self.model, q, self.root2world, out=self.frames2world)
+        self.eye2world = eye2world(self.model, self.frames2world)
+        self.memory.on_view_moved(old_eye, self.eye2world)
+
+    # ------------------------------------------------------------------ internals
+    def _record_event(self, ev) -> None:
+        name = self.world._name_of(ev.object_id)
+        self.events.append((float(ev.time), str(getattr(ev.kind, "value", ev.kind)), name))
+        self.world._telemetry_event(self, ev, name)
+
+    def _aim_gaze_at_look_target(self, t: float, only_if_seen: bool = False) -> None:
+        kind, value = self.look_target
+        if kind == "direction":
+            self.gaze.look_direction(value[0], value[1], t, frames2world=self.frames2world)
+            return
+        if kind == "point":
+            self.gaze.look_at_point(value, t, frames2world=self.frames2world)
+            return
+        oid = self.world.agents[value].head_id if kind == "agent" else value
+        if only_if_seen and self.seen_now(oid) is None:
+            return
+        p = self.believed_in_world(oid)
+        if p is not None:
+            if only_if_seen and self.gaze.target_in_world is not None and np.linalg.norm(p - self.gaze.target_in_world) < 0.05:
+                return
+            self.gaze.look_at_point(p, t, frames2world=self.frames2world)
+
+    def _walk_step(self, t: float, q: np.ndarray) -> None:
+        if self.walk is None:
+            return
+        start, goal, t0, t1, heading = self.walk
+        s = 1.0 if t1 <= t0 else min(max((t - t0) / (t1 - t0), 0.0), 1.0)
+        xy = start + (goal - start) * s
+        d = goal - start
+        if s < 1.0 and np.linalg.norm(d) > 1e-9:
+            h = float(np.arctan2(-d[0], d[1]))  # face the walking direction (heading 0 = +y)
+        else:
+            h = heading if heading is not None else float(np.arctan2(self.root2world[1, 0], self.root2world[0, 0]))
+        self.root2world = place(self.model, xy, h, "standing")
+        # a simple gait for display: hips and knees swing while walking
+        phase = 2.0 * np.pi * 1.8 * (t - t0)
+        amp = 0.0 if s >= 1.0 else 1.0
+        for side, sgn in (("_r", 1.0), ("_l", -1.0)):
+            q[self.model.index("hip_flexion" + side)] = amp * np.radians(20.0) * sgn * np.sin(phase)
+            q[self.model.index("knee_flexion" + side)] = amp * np.radians(25.0) * max(0.0, -sgn * np.sin(phase))
+        if s >= 1.0:
+            self.walk = None
+
+    def summary(self) -> dict:
+        return {
+            "requests": [r.as_dict() for r in self.requests],
+            "memory_events": [[round(t, 6), k, n] for t, k, n in self.events],
+            "renderings": int(self.n_renderings),
+        }

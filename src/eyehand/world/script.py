@@ -1,0 +1,141 @@
+"""Scripted events of a scenario: actions at a time or when a condition first holds.
+
+An entry is a dict: ``{"at": 2.0, "do": "move", ...}`` or ``{"when": {"arrived": "bob"},
+"delay": 0.5, "do": "look", ...}``. Actions (``do``):
+
+- ``move``: ``object``, ``to`` [x, y, z] (m), optional ``heading_deg``
+- ``remove``: ``object``
+- ``add``: ``object`` (name), ``shape``, ``position`` and the shape's size keys
+- ``walk``: ``agent``, ``to`` [x, y], optional ``speed`` (m/s), ``heading_deg`` at arrival
+- ``look``: ``agent``, ``target`` (object or agent name), or ``direction`` [azimuth, elevation] deg
+- ``reach``: ``agent``, ``target``, optional ``hand``
+- ``attention``: ``agent``, ``level``
+
+Conditions (``when``): ``{"arrived": AGENT}`` (its walk ended), ``{"reach_done": AGENT}`` (its
+latest reach request ended), ``{"phase": [AGENT, PHASE]}`` (its current reach entered PHASE).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+ACTIONS = {
+    "move": ({"object", "to"}, {"heading_deg"}),
+    "remove": ({"object"}, set()),
+    "add": ({"object", "shape", "position"}, {"radius", "height", "extents", "p0", "p1", "path", "heading_deg"}),
+    "walk": ({"agent", "to"}, {"speed", "heading_deg"}),
+    "look": ({"agent"}, {"target", "direction"}),
+    "reach": ({"agent", "target"}, {"hand"}),
+    "attention": ({"agent", "level"}, set()),
+}
+CONDITIONS = ("arrived", "reach_done", "phase")
+
+
+def check_entry(entry: dict, where: str = "event") -> dict:
+    """Validate one script entry; ``ValueError`` names the bad key or value and ``where``."""
+    if not isinstance(entry, dict):
+        raise ValueError(f"{where}: an event must be a table, got {entry!r}")
+    keys = set(entry)
+    do = entry.get("do")
+    if do not in ACTIONS:
+        raise ValueError(f"{where}: unknown action do = {do!r}; known: {', '.join(ACTIONS)}")
+    required, optional = ACTIONS[do]
+    timing = {"at", "when", "delay"}
+    missing = required - keys
+    if missing:
+        raise ValueError(f"{where}: action {do!r} needs key(s) {', '.join(sorted(missing))}")
+    unknown = keys - required - optional - timing - {"do"}
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} for action {do!r}")
+    if ("at" in entry) == ("when" in entry):
+        raise ValueError(f"{where}: give exactly one of 'at' or 'when'")
+    if "at" in entry:
+        at = entry["at"]
+        if isinstance(at, bool) or not isinstance(at, (int, float)) or not np.isfinite(at) or at < 0:
+            raise ValueError(f"{where}: at = {at!r} must be a non-negative time in seconds")
+    if "delay" in entry:
+        d = entry["delay"]
+        if isinstance(d, bool) or not isinstance(d, (int, float)) or not np.isfinite(d) or d < 0:
+            raise ValueError(f"{where}: delay = {d!r} must be a non-negative time in seconds")
+    if "when" in entry:
+        w = entry["when"]
+        if not isinstance(w, dict) or len(w) != 1 or next(iter(w)) not in CONDITIONS:
+            raise ValueError(f"{where}: when = {w!r} must be one of {{arrived = AGENT}}, "
+                             f"{{reach_done = AGENT}}, {{phase = [AGENT, PHASE]}}")
+    if do == "look" and ("target" in entry) == ("direction" in entry):
+        raise ValueError(f"{where}: look needs exactly one of 'target' or 'direction'")
+    return entry
+
+
+class Script:
+    def __init__(self, world):
+        self.world = world
+        self.entries: list[dict] = []
+        self._fired: list[bool] = []
+        self._armed: list[float | None] = []  # when a 'when' condition first held (+ delay)
+
+    def add(self, entry: dict, where: str = "event") -> None:
+        check_entry(entry, where)
+        self.entries.append(dict(entry))
+        self._fired.append(False)
+        self._armed.append(None)
+
+    def at(self, time: float, do: str, **kw) -> None:
+        self.add({"at": time, "do": do, **kw})
+
+    def when(self, condition: dict, do: str, delay: float = 0.0, **kw) -> None:
+        self.add({"when": condition, "delay": delay, "do": do, **kw})
+
+    def _holds(self, cond: dict) -> bool:
+        (kind, arg), = cond.items()
+        w = self.world
+        if kind == "arrived":
+            a = w.agent(arg)
+            return a.walk is None and getattr(a, "_walked", False)
+        if kind == "reach_done":
+            a = w.agent(arg)
+            return bool(a.requests) and a.requests[-1].done
+        if kind == "phase":
+            a = w.agent(arg[0])
+            return bool(a.requests) and any(p.value == arg[1] for _, p in a.requests[-1].timeline)
+        return False
+
+    def run_due(self, t: float) -> None:
+        for i, e in enumerate(self.entries):
+            if self._fired[i]:
+                continue
+            if "at" in e:
+                due = t >= float(e["at"]) - 1e-9
+            else:
+                if self._armed[i] is None and self._holds(e["when"]):
+                    self._armed[i] = t + float(e.get("delay", 0.0))
+                due = self._armed[i] is not None and t >= self._armed[i] - 1e-9
+            if due:
+                self._fired[i] = True
+                self._do(e)
+
+    def _do(self, e: dict) -> None:
+        w = self.world
+        do = e["do"]
+        if do == "move":
+            w.move_object(e["object"], e["to"], e.get("heading_deg"))
+        elif do == "remove":
+            w.remove_object(e["object"])
+        elif do == "add":
+            size = {k: e[k] for k in ("radius", "height", "extents", "p0", "p1", "path") if k in e}
+            w.add_object(e["object"], e["shape"], position=e["position"], heading_deg=e.get("heading_deg", 0.0), **size)
+        elif do == "walk":
+            a = w.agent(e["agent"])
+            h = e.get("heading_deg")
+            a.walk_to(e["to"], speed=e.get("speed", 1.2), heading=None if h is None else np.radians(h))
+            a._walked = True
+        elif do == "look":
+            a = w.agent(e["agent"])
+            if "direction" in e:
+                az, el = e["direction"]
+                a.look_at(("direction", az, el))
+            else:
+                a.look_at(e["target"])
+        elif do == "reach":
+            w.agent(e["agent"]).reach(e["target"], e.get("hand"))
+        elif do == "attention":
+            w.agent(e["agent"]).attention = e["level"]

@@ -1,0 +1,217 @@
+"""The world loop: objects, agents, a clock, scripted events, staged ticks.
+
+Each tick is staged like Mesa's ``agents.do(...)``: scripted events due now, then **every** agent
+perceives (if its attention schedule says so), then every agent decides, then every agent acts,
+then the scene is updated with the new body poses. So all agents see the same world state. The
+same seed gives the same run bit for bit on the built-in renderer (vision timings are wall clock
+and are kept out of everything that feeds decisions).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..scene import Scene
+from ..transforms import heading2world, rot_z, transform
+from ..validate import check_finite_array, check_nonnegative, check_positive
+from .agent import Agent
+from .script import Script
+
+
+class World:
+    """A simulation.
+
+    Parameters
+    ----------
+    seed : int
+        Seeds every random draw of the run (agents get independent child streams).
+    dt : float
+        Tick length, s (default 1/60).
+    renderer : str, optional
+        ``"builtin"`` (default) or ``"gl"``; default from ``EYEHAND_RENDERER``.
+    record : bool
+        Keep per-tick telemetry (joint angles, hand, gaze, phase, beliefs) for exports.
+    """
+
+    def __init__(self, seed: int = 0, dt: float = 1.0 / 60.0, renderer: str | None = None, camera=None,
+                 record: bool = True):
+        from ..attention import AttentionScheduler
+        from .eyes import Eyes
+        from .telemetry import Telemetry
+
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        self.seed = int(seed)
+        self.dt = check_positive("dt", dt)
+        self.time = 0.0
+        self.steps = 0
+        self.scene = Scene()
+        self.agents: dict[str, Agent] = {}
+        self.scheduler = AttentionScheduler(self.dt)
+        self._vision = Eyes(renderer, camera)
+        self.script = Script(self)
+        self.telemetry = Telemetry(self) if record else None
+        self._seedseq = np.random.SeedSequence(self.seed)
+        self._agent_seeds: dict[str, np.random.SeedSequence] = {}
+        self._body_ids = np.zeros(0, dtype=np.int64)
+        self._grasp: dict[int, dict] = {}
+
+    # ------------------------------------------------------------------ building
+    def add_object(self, name: str, shape: str, *, position=(0.0, 0.0, 0.0), heading_deg: float = 0.0,
+                   object_id: int | None = None, **size) -> int:
+        """Add an object; returns its id. ``shape`` is box(extents), sphere(radius),
+        cylinder(radius, height), capsule(p0, p1, radius) or mesh(path). ``position`` is the
+        object's centre in the world (m); ``heading_deg`` turns it about world z."""
+        pos = check_finite_array("position", position, (3,))
+        h = float(check_finite_array("heading_deg", heading_deg, ()))
+        T = transform(rot_z(np.radians(h)), pos)
+        s = self.scene
+        try:
+            if shape == "box":
+                return s.add_box(size.pop("extents"), T, name=name, object_id=object_id, **size)
+            if shape == "sphere":
+                return s.add_sphere(size.pop("radius"), T, name=name, object_id=object_id, **size)
+            if shape == "cylinder":
+                return s.add_cylinder(size.pop("radius"), size.pop("height"), T, name=name, object_id=object_id, **size)
+            if shape == "capsule":
+                return s.add_capsule(size.pop("p0"), size.pop("p1"), size.pop("radius"), T, name=name,
+                                     object_id=object_id, **size)
+            if shape == "mesh":
+                return s.add_mesh(size.pop("path"), T, name=name, object_id=object_id, **size)
+        except KeyError as exc:
+            raise ValueError(f"object {name!r} of shape {shape!r} needs the size parameter {exc.args[0]!r}") from None
+        except TypeError as exc:
+            raise ValueError(f"object {name!r}: bad parameters {sorted(size)}: {exc}") from None
+        raise ValueError(f"unknown shape {shape!r} for object {name!r}; known: box, sphere, cylinder, capsule, mesh")
+
+    def add_agent(self, name: str, **kwargs) -> Agent:
+        """Add an agent (see :class:`~eyehand.world.agent.Agent` for keyword arguments)."""
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"agent name must be a non-empty string, got {name!r}")
+        if name in self.agents:
+            raise ValueError(f"an agent named {name!r} already exists")
+        attention = kwargs.get("attention", "passive")
+        agent = Agent(self, name, **kwargs)
+        ids, frames = [], []
+        for cap in agent.model.capsules:
+            oid = self.scene.add_capsule(cap.p0, cap.p1, cap.radius, agent.frames2world[cap.frame],
+                                         name=f"{name}/{cap.segment}", owner=(name, cap.segment))
+            ids.append(oid)
+            frames.append(cap.frame)
+            if cap.segment == "head":
+                agent.head_id = oid
+        agent.body_ids = np.asarray(ids, dtype=np.int64)
+        agent.body_frames = np.asarray(frames, dtype=np.int64)
+        self.agents[name] = agent
+        self.scheduler.register(name, attention)
+        return agent
+
+    def agent(self, name: str) -> Agent:
+        try:
+            return self.agents[name]
+        except KeyError:
+            raise ValueError(f"unknown agent {name!r}; agents: {', '.join(self.agents) or '(none)'}") from None
+
+    def move_object(self, name: str, position, heading_deg: float | None = None) -> None:
+        """Teleport an object (a barman moving the glass). Agents' beliefs do not follow."""
+        oid = self._object_by_name(name).object_id
+        T = self.scene.pose(oid)
+        T[:3, 3] = check_finite_array("position", position, (3,))
+        if heading_deg is not None:
+            T[:3, :3] = rot_z(np.radians(float(heading_deg)))
+        self.scene.set_pose(oid, T)
+
+    def remove_object(self, name: str) -> None:
+        self.scene.remove(self._object_by_name(name).object_id)
+
+    # ------------------------------------------------------------------ running
+    def step(self) -> None:
+        """One staged tick: script, perceive, decide, act, update the scene."""
+        t = self.time
+        self.script.run_due(t)
+        due = self.scheduler.due(self.steps)
+        agents = self.agents
+        for name in due:
+            agents[name].perceive(t)
+        for a in agents.values():
+            a.decide(t)
+        t_next = t + self.dt
+        for a in agents.values():
+            a.act(t_next, self.dt)
+        self._update_body_poses()
+        self.steps += 1
+        self.time = self.steps * self.dt  # no accumulated round-off
+        if self.telemetry is not None:
+            self.telemetry.record(self.time)
+
+    def run(self, seconds: float, progress=None) -> None:
+        """Advance by ``seconds`` of simulated time (rounded to whole ticks)."""
+        n = int(round(check_nonnegative("seconds", seconds) / self.dt))
+        for _ in range(n):
+            self.step()
+            if progress is not None:
+                progress()
+
+    def run_until(self, condition, timeout: float) -> bool:
+        """Step until ``condition(world)`` is true or ``timeout`` simulated seconds pass."""
+        end = self.time + check_nonnegative("timeout", timeout)
+        while self.time < end - 1e-12:
+            if condition(self):
+                return True
+            self.step()
+        return bool(condition(self))
+
+    def _update_body_poses(self) -> None:
+        if not self.agents:
+            return
+        ids = []
+        poses = []
+        for a in self.agents.values():
+            ids.append(a.body_ids)
+            poses.append(a.frames2world[a.body_frames])
+        self.scene.set_poses(np.concatenate(ids), np.concatenate(poses))
+
+    # ------------------------------------------------------------------ internals used by agents
+    def _object_by_name(self, name: str):
+        if not isinstance(name, str):
+            raise ValueError(f"object name must be a string, got {name!r}")
+        try:
+            return self.scene.by_name(name)
+        except (KeyError, ValueError):
+            known = [o.name for o in self.scene.objects if o.owner is None]
+            raise ValueError(f"unknown object {name!r}; objects: {', '.join(known) or '(none)'}") from None
+
+    def _name_of(self, object_id: int):
+        return self.scene.get(object_id).name if object_id in self.scene else None
+
+    def _agent_rng(self, name: str) -> np.random.Generator:
+        # child streams in creation order: the same scenario gives the same streams
+        child = self._seedseq.spawn(1)[0]
+        self._agent_seeds[name] = child
+        return np.random.default_rng(child)
+
+    def _make_memory(self, kind, agent):
+        from ..memory import IconicMemory, LayeredMemory
+
+        names = self._name_of
+        if kind == "iconic":
+            return IconicMemory(names=names)
+        if kind == "layered":
+            return LayeredMemory(names=names)
+        if hasattr(kind, "observe") and hasattr(kind, "believed"):
+            return kind
+        raise ValueError(f"memory must be 'iconic', 'layered' or a memory model object, got {kind!r}")
+
+    def _telemetry_event(self, agent, ev, name) -> None:
+        if self.telemetry is not None:
+            self.telemetry.event(agent.name, ev, name)
+
+    def summary(self) -> dict:
+        return {
+            "seed": self.seed,
+            "dt": self.dt,
+            "time": round(self.time, 6),
+            "steps": self.steps,
+            "agents": {n: a.summary() for n, a in self.agents.items()},
+        }
