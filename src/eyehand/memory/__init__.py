@@ -8,7 +8,8 @@
 """
 from __future__ import annotations
 
-from .base import Belief, MemoryModel, UnknownObjectError, ViewQuery, Visibility, check_object_id
+from .base import (Belief, MemoryModel, UnknownObjectError, ViewQuery, Visibility, check_object_id,
+                   observations_from_points)
 from .events import EventKind, EventLog, MemoryEvent
 from .iconic import IconicMemory
 from .layered import LayeredMemory, LayerEntry, PromotionRules, Retention
@@ -17,5 +18,5 @@ from .uncertainty import PositionUncertainty, covariance_along, sample_along
 __all__ = [
     "Belief", "EventKind", "EventLog", "IconicMemory", "LayerEntry", "LayeredMemory", "MemoryEvent",
     "MemoryModel", "PositionUncertainty", "PromotionRules", "Retention", "UnknownObjectError", "ViewQuery",
-    "Visibility", "check_object_id", "covariance_along", "sample_along",
+    "Visibility", "check_object_id", "covariance_along", "observations_from_points", "sample_along",
 ]

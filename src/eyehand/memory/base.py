@@ -242,3 +242,34 @@ def unpack_percept(percept, view: ViewQuery | None) -> tuple[list[Observation], 
 
 
 AgentKey = Hashable
+
+
+def observations_from_points(ids, P_in_view, time: float, pixel_count: int = 0) -> dict[int, Observation]:
+    """Observations made by geometry (no image): one per point, in the view frame.
+
+    Parameters
+    ----------
+    ids : (n,) ints >= 1
+    P_in_view : (n, 3) float array
+        Metres, view frame of the look; no point at the eye.
+    time : float
+        Seconds, stamped on every observation.
+    pixel_count : int
+        Stamped on every observation (0: not from an image).
+
+    Returns
+    -------
+    dict id -> Observation, in the order given.
+    """
+    from ..validate import check_points
+
+    P, _ = check_points("P_in_view", P_in_view)
+    id_list = [check_object_id(i) for i in np.atleast_1d(np.asarray(ids, dtype=object))]
+    if len(id_list) != len(P):
+        raise ValueError(f"ids ({len(id_list)}) and P_in_view ({len(P)}) must have the same length")
+    sph = spherical_from_cartesian(P)
+    if np.any(sph[:, 0] <= 0.0):
+        raise ValueError(f"P_in_view must not contain the eye itself (distance 0): {P.tolist()!r}")
+    t = float(time)
+    return {oid: Observation(oid, float(s[1]), float(s[2]), float(s[0]), t, int(pixel_count))
+            for oid, s in zip(id_list, sph)}

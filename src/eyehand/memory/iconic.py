@@ -198,7 +198,9 @@ class IconicMemory:
             Time of the look, seconds (non-decreasing from look to look).
         eye2world : (4, 4) array or None
             The view pose at this look; when given, memory is first re-expressed into it (the
-            agent's own motion since the last pose it was told).
+            agent's own motion since the last pose it was told). When None and ``percept`` carries
+            an ``eye2world`` (a vision ``Percept`` does: the pose it was rendered from), that one
+            is used; with plain observations and no pose, the tracked pose stays.
         view : ViewQuery or None
             Image queries for this look (overrides the percept's). Without one, objects not seen
             get ``Visibility.NOT_SEEN`` and only ``lost`` can fire for them.
@@ -210,6 +212,8 @@ class IconicMemory:
         for obs in observations:
             if obs.time > t + 1e-9:
                 raise ValueError(f"observation time {obs.time!r} is after the look time {t!r}: {obs!r}")
+        if eye2world is None and hasattr(percept, "observations"):
+            eye2world = getattr(percept, "eye2world", None)
         if eye2world is not None:
             self.set_view_pose(eye2world)
         self._last_look = t
