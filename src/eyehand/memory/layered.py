@@ -202,8 +202,13 @@ class LayeredMemory:
         t = _check_time("time", time)
         if self.store.believed(object_id) is None:
             return False
+        if self._last is not None and t < self._last:
+            raise ValueError(f"time must not go back: got {t!r} after {self._last!r}")
+        self._last = t
         out: list[MemoryEvent] = []
         self._promote(int(object_id), t, {reason}, reason == "reach_target" and self.rules.reach_to_ltm, out)
+        out += self._forget_by_limits(t)  # capacities hold after every promotion
+        out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
         self.events.emit_all(out)
         return True
 
