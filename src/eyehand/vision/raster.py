@@ -66,9 +66,14 @@ def _outcode(x, y, z, near, far, tx, tz, gx, gz):
 
 
 @numba.njit(cache=True)
-def _raster_tri(X0, Y0, iy0, X1, Y1, iy1, X2, Y2, iy2, cull, oid, W, H, ids, izbuf, depth,
-                iz_far, iz_near):
-    """Rasterise one projected triangle (fixed-point screen coords, 1/y per vertex)."""
+def _raster_tri(X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, cull, oid, W, H,
+                ids, izbuf, depth, iz_far, iz_near):
+    """Rasterise one projected triangle.
+
+    Coverage from the fixed-point positions ``X, Y`` (integer edge functions, top-left rule);
+    depth from the unsnapped float positions ``u, v`` and ``1/y`` per vertex, so snapping never
+    tilts the depth plane.
+    """
     area = (X1 - X0) * (Y2 - Y0) - (Y1 - Y0) * (X2 - X0)
     if area == 0:
         return
@@ -76,10 +81,7 @@ def _raster_tri(X0, Y0, iy0, X1, Y1, iy1, X2, Y2, iy2, cull, oid, W, H, ids, izb
         # front faces of an outward-wound mesh project with negative area (v points down)
         if cull:
             return
-        X1, Y1, iy1, X2, Y2, iy2 = X2, Y2, iy2, X1, Y1, iy1
-    else:
-        area = -area
-    # now (0, 1, 2) has negative signed area (front-facing in v-down) and ``area`` is |area|
+        X1, Y1, X2, Y2 = X2, Y2, X1, Y1
     xmin = min(X0, X1, X2)
     xmax = max(X0, X1, X2)
     ymin = min(Y0, Y1, Y2)
@@ -99,18 +101,17 @@ def _raster_tri(X0, Y0, iy0, X1, Y1, iy1, X2, Y2, iy2, cull, oid, W, H, ids, izb
         j1 = H - 1
     if i0 > i1 or j0 > j1:
         return
-    # edge function E_ab(p) = (b - a) x (p - a) is negative inside a negative-area triangle;
-    # use E'_ab = -E_ab so that the interior is positive.
-    # edge 0: v1 -> v2 (opposite v0), edge 1: v2 -> v0, edge 2: v0 -> v1
+    # (0, 1, 2) now has negative signed area: E_ab(p) = (b - a) x (p - a) is negative inside;
+    # use E' = -E, positive inside. Edge 0: v1 -> v2, edge 1: v2 -> v0, edge 2: v0 -> v1.
     dx0 = X2 - X1
     dy0 = Y2 - Y1
     dx1 = X0 - X2
     dy1 = Y0 - Y2
     dx2 = X1 - X0
     dy2 = Y1 - Y0
-    # interior: -(dx*(py - ay) - dy*(px - ax)) > 0. Gradient of E' = (dy, -dx).
-    # top-left rule (v down): left edge has interior to the +u side -> dy > 0;
-    # top edge is horizontal with the interior below (+v) -> dy == 0 and -dx > 0.
+    # gradient of E' is (dy, -dx). Top-left rule with v down: a left edge has the interior on
+    # its +u side (dy > 0); a top edge is horizontal with the interior below (dy == 0, dx < 0).
+    # Other edges do not own their pixel centres: bias 1 turns E' >= 0 into E' > 0.
     b0 = 0 if (dy0 > 0 or (dy0 == 0 and dx0 < 0)) else 1
     b1 = 0 if (dy1 > 0 or (dy1 == 0 and dx1 < 0)) else 1
     b2 = 0 if (dy2 > 0 or (dy2 == 0 and dx2 < 0)) else 1
@@ -125,19 +126,26 @@ def _raster_tri(X0, Y0, iy0, X1, Y1, iy1, X2, Y2, iy2, cull, oid, W, H, ids, izb
     sy0 = -dx0 * SUB
     sy1 = -dx1 * SUB
     sy2 = -dx2 * SUB
-    inv_area = 1.0 / area
-    # 1/y plane: w_k = (E'_k + b_k) / area
-    c0 = iy0 * inv_area
-    c1 = iy1 * inv_area
-    c2 = iy2 * inv_area
-    k = c0 * b0 + c1 * b1 + c2 * b2
+    # 1/y is affine in (u, v) over a planar triangle: iz = iy0 + A (u - u0) + B (v - v0)
+    du1 = u1 - u0
+    dv1 = v1 - v0
+    du2 = u2 - u0
+    dv2 = v2 - v0
+    den = du1 * dv2 - dv1 * du2
+    if abs(den) > 1e-12:
+        A = ((iy1 - iy0) * dv2 - (iy2 - iy0) * dv1) / den
+        B = ((iy2 - iy0) * du1 - (iy1 - iy0) * du2) / den
+    else:
+        A = 0.0
+        B = 0.0
     for j in range(j0, j1 + 1):
         e0 = r0
         e1 = r1
         e2 = r2
+        iz_row = iy0 + B * (j + 0.5 - v0)
         for i in range(i0, i1 + 1):
             if (e0 | e1 | e2) >= 0:
-                iz = c0 * e0 + c1 * e1 + c2 * e2 + k
+                iz = iz_row + A * (i + 0.5 - u0)
                 if iz > izbuf[j, i] and iz >= iz_far and iz <= iz_near:
                     izbuf[j, i] = iz
                     ids[j, i] = oid
@@ -188,7 +196,7 @@ def render_kernel(V, F, slots, spheres, poses, world2eye, cam, ids, depth, izbuf
     spheres : (N, 4) float64 bounding-sphere centre (object frame) and radius
     poses : (N, 4, 4) object2world; world2eye : (4, 4)
     cam : (6,) float64 fx, fy, cx, cy, near, far
-    izbuf : (H, W) float64 scratch 1/depth; PF : (Nv, 4) float64 scratch (view xyz, 1/y);
+    izbuf : (H, W) float64 scratch 1/depth; PF : (Nv, 6) float64 scratch (view xyz, 1/y, u, v);
     PI : (Nv, 3) int64 scratch (fixed-point u, v, outcode); poly : (2, 16, 3) float64 scratch
 
     Returns the number of objects that survived frustum culling.
@@ -260,8 +268,12 @@ def render_kernel(V, F, slots, spheres, poses, world2eye, cam, ids, depth, izbuf
             if y > 0.0:
                 iy = 1.0 / y
                 PF[v, 3] = iy
-                PI[v, 0] = _fix(cx + fx * x * iy)
-                PI[v, 1] = _fix(cy - fy * z * iy)
+                uu = cx + fx * x * iy
+                vv = cy - fy * z * iy
+                PF[v, 4] = uu
+                PF[v, 5] = vv
+                PI[v, 0] = _fix(uu)
+                PI[v, 1] = _fix(vv)
         f0 = slots[s, 2]
         for f in range(f0, f0 + slots[s, 3]):
             a = F[f, 0]
@@ -290,20 +302,22 @@ def render_kernel(V, F, slots, spheres, poses, world2eye, cam, ids, depth, izbuf
                         continue
                     # back-face decision on the whole (planar) polygon is that of its fan parts
                     iyq = 1.0 / poly_b[0, 1]
-                    Xa = _fix(cx + fx * poly_b[0, 0] * iyq)
-                    Ya = _fix(cy - fy * poly_b[0, 2] * iyq)
+                    ua = cx + fx * poly_b[0, 0] * iyq
+                    va = cy - fy * poly_b[0, 2] * iyq
                     for q in range(1, n - 1):
                         iy1 = 1.0 / poly_b[q, 1]
                         iy2 = 1.0 / poly_b[q + 1, 1]
-                        _raster_tri(Xa, Ya, iyq,
-                                    _fix(cx + fx * poly_b[q, 0] * iy1),
-                                    _fix(cy - fy * poly_b[q, 2] * iy1), iy1,
-                                    _fix(cx + fx * poly_b[q + 1, 0] * iy2),
-                                    _fix(cy - fy * poly_b[q + 1, 2] * iy2), iy2,
+                        u1 = cx + fx * poly_b[q, 0] * iy1
+                        v1 = cy - fy * poly_b[q, 2] * iy1
+                        u2 = cx + fx * poly_b[q + 1, 0] * iy2
+                        v2 = cy - fy * poly_b[q + 1, 2] * iy2
+                        _raster_tri(_fix(ua), _fix(va), _fix(u1), _fix(v1), _fix(u2), _fix(v2),
+                                    ua, va, iyq, u1, v1, iy1, u2, v2, iy2,
                                     cull, oid, W, H, ids, izbuf, depth, iz_far, iz_near)
                     continue
-            _raster_tri(PI[a, 0], PI[a, 1], PF[a, 3], PI[b, 0], PI[b, 1], PF[b, 3],
-                        PI[c, 0], PI[c, 1], PF[c, 3], cull, oid, W, H, ids, izbuf, depth,
+            _raster_tri(PI[a, 0], PI[a, 1], PI[b, 0], PI[b, 1], PI[c, 0], PI[c, 1],
+                        PF[a, 4], PF[a, 5], PF[a, 3], PF[b, 4], PF[b, 5], PF[b, 3],
+                        PF[c, 4], PF[c, 5], PF[c, 3], cull, oid, W, H, ids, izbuf, depth,
                         iz_far, iz_near)
     return drawn
 

@@ -95,7 +95,7 @@ class BuiltinRenderer:
         nv = len(pk["vertices"])
         if nv > self._nv:
             n = max(nv, 16)
-            self._PF = np.zeros((n, 4))
+            self._PF = np.zeros((n, 6))
             self._PI = np.zeros((n, 3), dtype=np.int64)
             self._nv = n
         self._slots = np.ascontiguousarray(np.column_stack([
