@@ -66,8 +66,8 @@ def test_structure(body, urdf_file):
     for cap in body.capsules:
         link = root.find(f"link[@name='{names[cap.frame]}']")
         for tag in ("visual", "collision"):
-            kinds = [g[0].tag for g in link.iter("geometry") if g in [el.find("geometry") for el in link.findall(tag)]]
-            assert sorted(kinds) == ["cylinder", "sphere", "sphere"]
+            kinds = [el.find("geometry")[0].tag for el in link.findall(tag)]
+            assert sorted(kinds) == ["cylinder", "sphere", "sphere"]  # one capsule per link here
     assert urdf_file.read_text() == to_urdf(body)
 
 
