@@ -6,7 +6,7 @@ Rules (every decision uses the agent's own percept and memory, never the scene's
    ``hand_delay`` later), then ``visual_reach``: the visual model (Eq. 2) plus the corrector
    toward the grasp point perceived by an inspection look; from ``correction_start`` of the
    movement time on, ``correction``: a fresh inspection, and a corrective sub-movement when the
-   estimate moved by more than ``correction_threshold``.
+   estimate, unless the target's silhouette is cut by something nearer (the approaching hand).
 2. **Not in view, in memory**: ``memory_reach`` with the memory model (Eq. 1) toward the
    remembered grasp point (drawn from the memory's uncertainty when the model has one), the gaze
    turning to the remembered place at the same time (attention active). Then:
@@ -48,7 +48,6 @@ class BehaviourParams:
     hand_delay: float = 0.15  # hand starts after gaze onset (human-data: 100-300 ms)
     corrector: str = "ccd"  # "ccd" (the paper), "accurate" or "dls"
     correction_start: float = 0.75  # fraction of the movement time (Jeannerod's slow final phase)
-    correction_threshold: float = 0.004
     correction_duration: float = 0.2
     retarget_radius: float = 0.15
     fitts_a: float = 0.15
@@ -86,6 +85,7 @@ class ReachController:
         self._search = None
         self._lean_sides: list = []
         self._half_width = 0.0
+        self._chains: dict = {}
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -93,7 +93,7 @@ class ReachController:
         return self.agent.params
 
     def _arm_idx(self, side):
-        return self.agent.model.arm_chain(side).joint_indices
+        return self._chains.setdefault(side, self.agent.model.arm_chain(side)).joint_indices
 
     def _arm_state(self, t, side):
         """Current (q, qd, qdd) of an arm's 7 joints (continuous across plans)."""
@@ -106,7 +106,7 @@ class ReachController:
         from ..motion import Trajectory
 
         q0, v0, a0 = self._arm_state(t, side)
-        self.traj = Trajectory(q0, q7_goal, duration, t0=t, v0=v0, a0=a0)
+        self.traj = Trajectory(q0, q7_goal, duration, t0=t, velocity=v0, acceleration=a0)
         self.traj_side = side
 
     def _fitts(self, distance):
@@ -137,7 +137,9 @@ class ReachController:
             self._finish(Status.CANCELLED, self.agent.world.time)
         self.active = req
         self._pending = True
-        obj = self.agent.world.scene.get(req.target_id)
+        if hasattr(self.agent.memory, "mark_interest") and self.agent.memory.believed(req.target_id) is not None:
+            self.agent.memory.mark_interest(req.target_id, self.agent.world.time, reason="reach_target")
+        obj = self.agent.world._object_by_name(req.target)
         self._half_width = object_half_width(obj)
 
     def decide(self, t: float) -> None:
@@ -210,38 +212,51 @@ class ReachController:
         self._enter(Phase.LOOK, t)
         self._set_attention(self.p.attention_reach)
         p = a.believed_in_world(self.active.target_id)
-        a.gaze.look_at_point(p, t, frames2world=a.frames2world)
+        a.gaze_point(p, t)
 
     def _perceived_grasp(self, t):
-        """Grasp point from an inspection look, else from memory (None if neither)."""
+        """Grasp point from an inspection look, else from memory (None if neither), and the
+        number of the target's pixels in the inspection image (0 when it came from memory)."""
         a = self.agent
         r = self.active
         sh = a.shoulder_in_world(r.hand)
-        P = a.inspect(r.target_id, t)
+        P, occluded = a.inspect(r.target_id, t)
         g = perceived_grasp_point(P, sh) if P is not None else None
         if g is None:
             p = a.believed_in_world(r.target_id)
             if p is None:
-                return None
-            g = remembered_grasp_point(p, self._half_width, sh)
-        return g
+                return None, True
+            return remembered_grasp_point(p, self._half_width, sh), True
+        return g, occluded
 
     def _solve(self, g_world, model, corrector, t):
+        """Solve so that the palm point (not the wrist) lands on ``g_world``.
+
+        The solvers place the wrist; the palm lies ``d`` further along the hand, in line with the
+        forearm (neutral wrist). The wrist target is ``g - d * f`` with ``f`` the forearm
+        direction of the solution, found by a few fixed-point passes (one for the open-loop
+        memory reach, which is inaccurate anyway).
+        """
         from ..reach import solve_reach
+        from ..reach.kinematics import arm_forward_kinematics
 
         a = self.agent
         side = self.active.hand
-        q7_now, _, _ = self._arm_state(t, side)
-        q = a.q.copy()
-        q[self._arm_idx(side)] = q7_now
-        res = solve_reach(a.model, g_world, side=side, model=model, corrector=corrector, frame="world",
-                          frames2world=a.frames2world, end_offset_in_hand=self.p.palm_in_hand(a.model))
+        sh2w = shoulder2world(a.model, a.frames2world, side)
+        g_sh = apply(invert(sh2w), g_world)
+        d = self.p.palm_offset_fraction * a.model.dims["hand"]
+        f = g_sh / max(np.linalg.norm(g_sh), 1e-9)
+        chain = self._chains.setdefault(side, a.model.arm_chain(side))
+        res = None
+        for _ in range(1 if corrector is None else 4):
+            res = solve_reach(a.model, g_sh - d * f, side=side, model=model, corrector=corrector, frame="shoulder")
+            f = -arm_forward_kinematics(chain, res.q)[7][:3, 2]  # the hand's long axis (palm side of the wrist)
         return res
 
     def _start_visual(self, t, retarget=False):
         a = self.agent
         r = self.active
-        g = self._perceived_grasp(t)
+        g, _ = self._perceived_grasp(t)
         if g is None:  # nothing to aim at after all
             self._start_search(t)
             return
@@ -252,15 +267,20 @@ class ReachController:
         self._plan_arm(t, r.hand, res.q, self._fitts(dist))
         self._enter(Phase.VISUAL_REACH, t)
         self._set_attention(self.p.attention_reach)
-        a.gaze.look_at_point(g, t, frames2world=a.frames2world)
+        a.gaze_point(g, t)
 
     def _correct(self, t):
-        g = self._perceived_grasp(t)
-        if g is None or self._goal_status == "out_of_reach":
+        """The correction phase: aim again from the current body (the trunk may have moved under
+        the shoulder) at a fresh estimate, unless the target's silhouette is cut by something
+        nearer (usually the approaching hand), in which case the earlier estimate is kept."""
+        if self._goal_status == "out_of_reach":
             return
-        if np.linalg.norm(g - self._goal_world) <= self.p.correction_threshold:
-            return
+        g, occluded = self._perceived_grasp(t)
+        if g is None or occluded:
+            g = self._goal_world
         res = self._solve(g, "visual", self.p.corrector, t)
+        if np.max(np.abs(res.q - self.traj.goal)) < 1e-4:
+            return
         self._goal_world = g
         self._goal_status = res.status
         remaining = self.traj.t0 + self.traj.duration - t
@@ -285,19 +305,20 @@ class ReachController:
         self._plan_arm(t, r.hand, res.q, self._fitts(dist))
         self._enter(Phase.MEMORY_REACH, t)
         self._set_attention(self.p.attention_check)
-        a.gaze.look_at_point(p_remembered, t, frames2world=a.frames2world)
+        a.gaze_point(p_remembered, t)
         self._lean_sides = []
 
     def _check_remembered_place(self, t):
         a = self.agent
         r = self.active
         oid = r.target_id
-        if a.seen_now(oid) is not None:
+        leaning = (r.phase == Phase.LOOK_AROUND and self.spine_traj is not None
+                   and t < self.spine_traj[1].t0 + self.spine_traj[1].duration)
+        if a.seen_now(oid) is not None and not leaning:
             p_seen = a.believed_in_world(oid)
             if np.linalg.norm(p_seen - self._place_world) <= self.p.retarget_radius:
                 r.retarget_distance = self._true_error(r)
-                self._unlean(t)
-                self._start_visual(t, retarget=True)
+                self._start_visual(t, retarget=True)  # keep any lean: the arm is planned from it
             else:
                 r.notes.append("moved")
                 self._unlean(t)
@@ -306,10 +327,9 @@ class ReachController:
         b = a.memory.believed(oid)
         if b is None or not a.gaze.settled:
             return
-        if r.phase == Phase.LOOK_AROUND and self.spine_traj is not None:
-            if t < self.spine_traj[1].t0 + self.spine_traj[1].duration:
-                return
-        fresh = a.percept is not None and a.percept.time > self._t_phase and a.percept.time >= a.gaze.settled_at
+        if leaning:
+            return
+        fresh = a.percept is not None and a.percept.time > self._t_phase and a.gaze_settled_at is not None and a.percept.time >= a.gaze_settled_at
         if not fresh:
             return
         if b.visibility == Visibility.ABSENT:
@@ -336,7 +356,7 @@ class ReachController:
         self._lean_sides.append(s)
         self._lean(t, s * np.radians(self.p.lean_deg))
         self._enter(Phase.LOOK_AROUND, t)
-        a.gaze.look_at_point(self._place_world, t, frames2world=a.frames2world)
+        a.gaze_point(self._place_world, t)
 
     def _lean(self, t, lateral):
         from ..motion import Trajectory
@@ -349,7 +369,7 @@ class ReachController:
         if self.spine_traj is not None:
             q0, v0, a0 = self.spine_traj[1].sample(t)
         goal = np.array([lateral, np.radians(10.0) if lateral != 0.0 else 0.0])
-        self.spine_traj = (idx, Trajectory(q0, goal, self.p.lean_duration, t0=t, v0=v0, a0=a0))
+        self.spine_traj = (idx, Trajectory(q0, goal, self.p.lean_duration, t0=t, velocity=v0, acceleration=a0))
 
     def _unlean(self, t):
         if self.spine_traj is not None:
@@ -379,7 +399,7 @@ class ReachController:
             return False
         az = np.radians(self.p.search_azimuths_deg[s["i"]])
         el = np.radians(self.p.search_elevation_deg)
-        a.gaze.look_direction(az, el, t, frames2world=a.frames2world)
+        a.gaze_direction(az, el, t)
         return True
 
     def _search_step(self, t):
@@ -396,7 +416,7 @@ class ReachController:
                 s["since"] = t
             elif t - s["since"] >= self.p.fixation_s - 1e-9:
                 if not self._next_fixation(t):
-                    a.gaze.look_direction(0.0, 0.0, t, frames2world=a.frames2world)
+                    a.gaze_direction(0.0, 0.0, t)
                     self._finish(Status.NOT_FOUND, t)
 
     def _finish(self, status, t):

@@ -64,6 +64,8 @@ class Agent:
         self.body_frames: np.ndarray = np.zeros(0, dtype=np.int64)
         self.head_id = 0
         self.events: list = []  # (time, kind, object_name)
+        self.gaze_settled_at: float | None = 0.0
+        self._gaze_point = None
 
     # ------------------------------------------------------------------ requests (public API)
     def reach(self, target: str, hand: str | None = None) -> ReachRequest:
@@ -142,7 +144,6 @@ class Agent:
             q[m.index("eye_pitch" + s)] = np.clip(el - pitch, *m.limits("eye_pitch" + s))
         forward_kinematics(m, q, self.root2world, out=self.frames2world)
         self.eye2world = eye2world(m, self.frames2world)
-        self.gaze.reset(q)
 
     # ------------------------------------------------------------------ geometry helpers
     def shoulder_in_world(self, side: str) -> np.ndarray:
@@ -162,9 +163,22 @@ class Agent:
     def seen_now(self, object_id: int):
         """Observation of ``object_id`` in the latest percept if that percept is fresh, else None."""
         p = self.percept
-        if p is None or p.time < self.world.time - self.world.scheduler.interval(self.name) - 1e-9:
+        interval = self.world.scheduler.period(self.name) * self.world.dt
+        if p is None or p.time < self.world.time - interval - 1e-9:
             return None
         return p.observations.get(object_id)
+
+    def gaze_point(self, p_in_world, t: float) -> None:
+        """Start a gaze shift to a world point (human timing: see eyehand.behaviour.gaze)."""
+        self._gaze_point = np.asarray(p_in_world, dtype=float).copy()
+        self.gaze.look_at_point(self._gaze_point, t)
+        self.gaze_settled_at = None
+
+    def gaze_direction(self, azimuth: float, elevation: float, t: float) -> None:
+        """Start a gaze shift to a direction of the chest frame (rad)."""
+        self._gaze_point = None
+        self.gaze.look_direction(azimuth, elevation, t, frame="chest")
+        self.gaze_settled_at = None
 
     # ------------------------------------------------------------------ stages (called by World)
     def perceive(self, t: float) -> None:
@@ -172,25 +186,26 @@ class Agent:
         percept = w._vision.perceive(w.scene, self.eye2world, t, exclude_ids=(self.head_id,))
         self.percept = percept
         self.n_renderings += 1
-        self.vision_seconds += percept.elapsed
+        self.vision_seconds += percept.elapsed_s
+        w.scheduler.record_vision_time(percept.elapsed_s)
         for ev in self.memory.observe(percept, t, self.eye2world, view=percept) or ():
             self._record_event(ev)
 
     def inspect(self, object_id: int, t: float):
         """A narrow, high-acuity look toward ``object_id``'s perceived direction (covert attention).
 
-        Returns the visible surface points of the object in the world (n, 3), or None if it is
-        not seen there. Counts as a rendering.
+        Returns ``(P_surface_in_world (n, 3) or None, occluded)`` (see ``Eyes.surface_points``).
+        Counts as a rendering.
         """
         b = self.memory.believed(object_id)
         if b is None:
-            return None
+            return None, False
         p_eye = self.eye2world[:3, 3]
         d = apply(self.eye2world, b.p_in_view) - p_eye
         look = transform(look_rotation(d), p_eye)
-        P = self.world._vision.surface_points(self.world.scene, look, object_id, exclude_ids=(self.head_id,))
+        out = self.world._vision.surface_points(self.world.scene, look, object_id, exclude_ids=(self.head_id,))
         self.n_renderings += 1
-        return P
+        return out
 
     def decide(self, t: float) -> None:
         self.controller.decide(t)
@@ -203,7 +218,9 @@ class Agent:
         q = self.q
         self.controller.act(t, q)
         self._walk_step(t, q)
-        q[:] = self.gaze.update(t, q, self.frames2world)
+        self.gaze.update(t, q, self.root2world, out=q)
+        if self.gaze_settled_at is None and self.gaze.settled:
+            self.gaze_settled_at = t
         forward_kinematics(self.model, q, self.root2world, out=self.frames2world)
         self.eye2world = eye2world(self.model, self.frames2world)
         self.memory.on_view_moved(old_eye, self.eye2world)
@@ -217,19 +234,27 @@ class Agent:
     def _aim_gaze_at_look_target(self, t: float, only_if_seen: bool = False) -> None:
         kind, value = self.look_target
         if kind == "direction":
-            self.gaze.look_direction(value[0], value[1], t, frames2world=self.frames2world)
+            self.gaze_direction(value[0], value[1], t)
             return
         if kind == "point":
-            self.gaze.look_at_point(value, t, frames2world=self.frames2world)
+            self.gaze_point(value, t)
             return
-        oid = self.world.agents[value].head_id if kind == "agent" else value
+        if kind == "agent":
+            other = self.world.agents[value]
+            # the head if it is believed somewhere, else any believed segment of that body
+            oid = other.head_id
+            if self.memory.believed(oid) is None:
+                known = [i for i in other.body_ids if self.memory.believed(int(i)) is not None]
+                oid = int(known[0]) if known else oid
+        else:
+            oid = value
         if only_if_seen and self.seen_now(oid) is None:
             return
         p = self.believed_in_world(oid)
         if p is not None:
-            if only_if_seen and self.gaze.target_in_world is not None and np.linalg.norm(p - self.gaze.target_in_world) < 0.05:
+            if only_if_seen and self._gaze_point is not None and np.linalg.norm(p - self._gaze_point) < 0.05:
                 return
-            self.gaze.look_at_point(p, t, frames2world=self.frames2world)
+            self.gaze_point(p, t)
 
     def _walk_step(self, t: float, q: np.ndarray) -> None:
         if self.walk is None:

@@ -55,7 +55,7 @@ class World:
         self._seedseq = np.random.SeedSequence(self.seed)
         self._agent_seeds: dict[str, np.random.SeedSequence] = {}
         self._body_ids = np.zeros(0, dtype=np.int64)
-        self._grasp: dict[int, dict] = {}
+        self._removed: dict[str, object] = {}  # objects that left the scene: agents may still ask for them
 
     # ------------------------------------------------------------------ building
     def add_object(self, name: str, shape: str, *, position=(0.0, 0.0, 0.0), heading_deg: float = 0.0,
@@ -123,7 +123,12 @@ class World:
         self.scene.set_pose(oid, T)
 
     def remove_object(self, name: str) -> None:
-        self.scene.remove(self._object_by_name(name).object_id)
+        """Remove an object (the barman takes the glass). Agents' memories keep their beliefs."""
+        obj = self._object_by_name(name)
+        if obj.object_id not in self.scene:
+            raise ValueError(f"object {name!r} was already removed")
+        self._removed[obj.name] = obj
+        self.scene.remove(obj.object_id)
 
     # ------------------------------------------------------------------ running
     def step(self) -> None:
@@ -179,6 +184,8 @@ class World:
         try:
             return self.scene.by_name(name)
         except (KeyError, ValueError):
+            if name in self._removed:
+                return self._removed[name]
             known = [o.name for o in self.scene.objects if o.owner is None]
             raise ValueError(f"unknown object {name!r}; objects: {', '.join(known) or '(none)'}") from None
 
