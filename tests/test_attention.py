@@ -49,6 +49,7 @@ def test_each_agent_keeps_its_rate_and_renders_evenly_spaced():
     for k, lv in enumerate(levels):
         gaps = set(np.diff(frames[k]).tolist())
         assert gaps == {s.period(k)}, (k, lv, frames[k])
+        assert s.interval(k) == pytest.approx(s.period(k) / 60) and s.rate(k) == pytest.approx(60 / s.period(k))
         assert len(frames[k]) == 120 // s.period(k)
 
 

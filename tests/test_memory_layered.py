@@ -168,3 +168,26 @@ def test_protocol_forget_and_bad_input():
     with pytest.raises(ValueError, match="go back"):
         mem.observe({}, 1.0)
         mem.decay(0.5)
+
+
+def test_the_third_memory_model_in_the_docs_works():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "memory.md").read_text()
+    start = text.index("```python\n# example: a third memory model")
+    code = text[start + len("```python\n"): text.index("```", start + 10)]
+    ns: dict = {}
+    exec(compile(code, "docs/memory.md", "exec"), ns)
+    mem = ns["GoldfishMemory"]()
+    assert isinstance(mem, MemoryModel)
+    pose = transform(rot_z(0.3), (1.0, 2.0, 1.5))
+    mem.observe(obs({4: at(10.0, 2.0)}, 0.0), 0.0, eye2world=pose)
+    p_world = apply(pose, at(10.0, 2.0))
+    new = pose @ transform(rot_z(-0.4), (0.1, 0.2, 0.0))
+    mem.on_view_moved(pose, new)
+    np.testing.assert_allclose(apply(new, mem.believed(4).p_in_view), p_world, atol=1e-12)
+    assert mem.known_ids() == [4]
+    mem.observe({}, 1.0)
+    assert mem.believed(4) is None  # a goldfish: nothing beyond the last look
+    with pytest.raises(ValueError, match="object_id"):
+        mem.believed(0)

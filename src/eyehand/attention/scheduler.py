@@ -148,6 +148,14 @@ class AttentionScheduler:
         """Frames between the agent's renderings at its current level."""
         return self._get(key).period
 
+    def interval(self, key: Hashable) -> float:
+        """Seconds between the agent's renderings at its current level (``period * dt``)."""
+        return self._get(key).period * self.dt
+
+    def rate(self, key: Hashable) -> float:
+        """Effective renderings per second of the agent at its current level."""
+        return 1.0 / (self._get(key).period * self.dt)
+
     def next_frame(self, key: Hashable) -> int:
         """The next frame on which the agent renders."""
         return self._get(key).next_frame

@@ -39,6 +39,23 @@ def _check_time(name: str, value) -> float:
     return t
 
 
+def _rigid(name: str, value) -> np.ndarray:
+    """``check_transform`` with a fast path for the common, valid case (view motion is hot)."""
+    T = np.asarray(value, dtype=np.float64)
+    if T.shape == (4, 4):
+        R = T[:3, :3]
+        E = R @ R.T
+        E[0, 0] -= 1.0
+        E[1, 1] -= 1.0
+        E[2, 2] -= 1.0
+        (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+        det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+        if (np.isfinite(T).all() and np.abs(E).max() <= 1e-6 and det > 0.0
+                and T[3].tolist() == [0.0, 0.0, 0.0, 1.0]):
+            return T
+    return check_transform(name, value)  # raises naming the value (or accepts within its tolerances)
+
+
 def _optional_limit(name: str, value, kind=float):
     if value is None:
         return None
@@ -158,7 +175,9 @@ class IconicMemory:
 
     def set_view_pose(self, view2anchor: np.ndarray) -> None:
         """The view is now at ``view2anchor``: re-express every remembered object (one batched op)."""
-        T = check_transform("view2anchor", view2anchor)
+        self._set_pose(_rigid("view2anchor", view2anchor))
+
+    def _set_pose(self, T: np.ndarray) -> None:
         self._view2anchor = T.copy()
         self._anchor2view = invert(T)
         n = self._n
@@ -172,17 +191,17 @@ class IconicMemory:
         is (exact, nothing accumulates); otherwise the relative motion is composed onto the tracked
         pose.
         """
-        old = check_transform("old_eye2world", old_eye2world)
-        new = check_transform("new_eye2world", new_eye2world)
-        if np.max(np.abs(old - self._view2anchor)) <= _POSE_MATCH_ATOL:
-            self.set_view_pose(new)
+        old = _rigid("old_eye2world", old_eye2world)
+        new = _rigid("new_eye2world", new_eye2world)
+        if np.abs(old - self._view2anchor).max() <= _POSE_MATCH_ATOL:
+            self._set_pose(new)
         else:
-            self.set_view_pose(self._view2anchor @ invert(old) @ new)
+            self._set_pose(self._view2anchor @ invert(old) @ new)
 
     def reexpress(self, old2new: np.ndarray) -> None:
         """The view frame moved by ``old2new`` (maps points in the old view frame to the new one)."""
-        T = check_transform("old2new", old2new)
-        self.set_view_pose(self._view2anchor @ invert(T))
+        T = _rigid("old2new", old2new)
+        self._set_pose(self._view2anchor @ invert(T))
 
     # ---------------------------------------------------------------- looks
     def observe(self, percept, time: float, eye2world: np.ndarray | None = None,
@@ -215,7 +234,7 @@ class IconicMemory:
         if eye2world is None and hasattr(percept, "observations"):
             eye2world = getattr(percept, "eye2world", None)
         if eye2world is not None:
-            self.set_view_pose(eye2world)
+            self._set_pose(_rigid("eye2world", eye2world))
         self._last_look = t
         events: list[MemoryEvent] = []
         seen_rows = self._integrate(observations, t, events)
