@@ -172,6 +172,17 @@ def test_target_behind_uses_spine_yaw_and_clamps_without_nan(body):
     assert err[-1] == pytest.approx(math.pi - reach, abs=3 * DEG)
 
 
+@pytest.mark.parametrize("frame", ["world", "chest"])
+@pytest.mark.parametrize("elevation", [math.pi / 2, -math.pi / 2])
+def test_straight_up_or_down_is_reached_with_neck_pitch_and_eyes(body, frame, elevation):
+    g, ts, Q, err, sight = run_shift(body, look_direction(0.0, elevation, frame))
+    assert np.all(np.isfinite(Q)) and np.all(Q >= body.lower - 1e-12) and np.all(Q <= body.upper + 1e-12)
+    lo, hi = body.limits("neck_pitch")
+    e_lo, e_hi = body.limits("eye_pitch_r")
+    reach = hi + e_hi if elevation > 0 else -(lo + e_lo)
+    assert err[-1] == pytest.approx(max(0.0, math.pi / 2 - reach), abs=1e-9)
+
+
 def test_limits_never_exceeded_for_random_targets(body, rng):
     q = posture(body, "standing")
     root = heading2world((0.0, 0.0, body.dims["hip_height"]), 0.7)
@@ -272,6 +283,7 @@ def test_idle_passes_q_through(body, rng):
         (lambda g: look_direction(0.1, 0.0, frame="head"), "frame"),
         (lambda g: g.update(0.0, np.zeros(3)), "q"),
         (lambda g: g.update(np.nan, np.zeros(g.model.n_dof)), "t"),
+        (lambda g: (g.update(1.0, np.zeros(g.model.n_dof)), g.update(0.5, np.zeros(g.model.n_dof))), "backwards"),
         (lambda g: g.update(0.0, np.zeros(g.model.n_dof), root2world=np.ones((4, 4))), "root2world"),
         (lambda g: GazeParams(latency=-0.1), "latency"),
         (lambda g: GazeParams(head_share_azimuth=1.5), "head_share_azimuth"),

@@ -542,7 +542,7 @@ class GazeController:
         Parameters
         ----------
         t : float
-            Simulation time, s.
+            Simulation time, s; never less than at the previous update.
         q : (n_dof,) array
             The body's current joint vector (rad); not modified.
         root2world : (4, 4) array, optional
@@ -557,6 +557,8 @@ class GazeController:
         ``atan2``; a new shift costs two more passes at its onset.
         """
         t = float(check_finite_array("t", t, ()))
+        if self._t_last is not None and t < self._t_last:
+            raise ValueError(f"t must not go backwards: got t = {t!r} after t = {self._t_last!r}")
         q = check_finite_array("q", q, (self.model.n_dof,))
         if root2world is not None:
             r = np.asarray(root2world, dtype=np.float64)
