@@ -32,6 +32,7 @@ def _prepare_out(out: str | None, force: bool) -> tuple[Path | None, Path | None
     if not os.access(parent, os.W_OK):
         raise RunError(f"cannot write into {str(parent)!r} (for --out {str(dest)!r})")
     tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=parent))
+    os.chmod(tmp, 0o755)  # mkdtemp makes it private; the result is an ordinary folder
     return dest, tmp
 
 

@@ -86,6 +86,7 @@ class ReachController:
         self._lean_sides: list = []
         self._half_width = 0.0
         self._chains: dict = {}
+        self._hand_requested = False
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -137,6 +138,7 @@ class ReachController:
             self._finish(Status.CANCELLED, self.agent.world.time)
         self.active = req
         self._pending = True
+        self._hand_requested = req.hand is not None
         if hasattr(self.agent.memory, "mark_interest") and self.agent.memory.believed(req.target_id) is not None:
             self.agent.memory.mark_interest(req.target_id, self.agent.world.time, reason="reach_target")
         obj = self.agent.world._object_by_name(req.target)
@@ -406,8 +408,8 @@ class ReachController:
         a = self.agent
         r = self.active
         if a.seen_now(r.target_id) is not None:
-            if r.hand is None or self.traj is None:
-                r.hand = r.hand or self._choose_hand(r.target_id)
+            if not self._hand_requested:
+                r.hand = self._choose_hand(r.target_id)  # where it was found, not where it was believed
             self._start_look(t)
             return
         s = self._search

@@ -23,9 +23,10 @@ def posture(model: BodyModel, name: str = "standing") -> np.ndarray:
         if name == "seated":
             q[model.index("hip_flexion" + s)] = d(90.0)
             q[model.index("knee_flexion" + s)] = d(90.0)
-            q[model.index("shoulder_flexion" + s)] = d(15.0)
-            q[model.index("elbow_flexion" + s)] = d(75.0)
-            q[model.index("shoulder_rotation" + s)] = d(10.0)
+            # forearms resting on a table top at about 0.42 H, hands near its edge
+            q[model.index("shoulder_flexion" + s)] = d(10.0)
+            q[model.index("elbow_flexion" + s)] = d(90.0)
+            q[model.index("shoulder_rotation" + s)] = d(25.0)
     return model.clamp(q)
 
 

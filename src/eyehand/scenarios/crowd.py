@@ -17,9 +17,9 @@ def crowd_scenario(n_agents: int, seed: int = 0, duration: float = 10.0, spacing
         x0, y0 = (i % cols) * spacing, (i // cols) * spacing
         heading = 0.0
         objects.append({"name": f"table{i}", "shape": "box", "extents": [1.0, 0.7, 0.04],
-                        "position": [x0, y0 + 0.55, 0.70]})
+                        "position": [x0, y0 + 0.62, 0.70]})
         gx = x0 + 0.20 + float(rng.uniform(-0.08, 0.08))
-        gy = y0 + 0.40 + float(rng.uniform(-0.05, 0.08))
+        gy = y0 + 0.55 + float(rng.uniform(-0.05, 0.05))
         objects.append({"name": f"glass{i}", "shape": "cylinder", "radius": 0.035, "height": 0.12,
                         "position": [gx, gy, 0.78]})
         agents.append({"name": f"agent{i}", "posture": "seated", "position": [x0, y0],
