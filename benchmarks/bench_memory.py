@@ -4,12 +4,15 @@ from __future__ import annotations
 import json
 import sys
 
-from eyehand.bench.memory import run, table
+from eyehand.bench.memory import print_table, run
 
 
 def main(argv: list[str]) -> None:
     res = run(json="--json" in argv)
-    print(json.dumps(res, indent=2) if "--json" in argv else table(res))
+    if "--json" in argv:
+        print(json.dumps(res, indent=2))
+    else:
+        print_table(res)
 
 
 if __name__ == "__main__":

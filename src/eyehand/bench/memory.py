@@ -167,3 +167,8 @@ def table(res: dict) -> str:
     lines.append("peer = dict of Observation re-expressed one by one; head-motion ratio peer / iconic: "
                  + ", ".join(f"{n}: {v:.1f}x" for n, v in res["ratios"].items()))
     return "\n".join(lines)
+
+
+def print_table(res: dict) -> None:
+    """Print :func:`table` (the ``eyehand bench memory`` command calls this)."""
+    print(table(res))

@@ -274,11 +274,13 @@ class IconicMemory:
                 c = np.where(dn > 0.0, np.einsum("ij,ij->i", disp, self._U_anchor[r]) / dn, 1.0)
             sigma_along = np.sqrt(sd * sd * c * c + sl * sl * (1.0 - c * c))
             moved = dn > np.maximum(self.moved_min_distance, self.moved_n_sigma * sigma_along)
-            for j, oid in enumerate(ids[old]):
-                if prev_status[j] != _SEEN:
-                    events.append(self._event(t, EventKind.SEEN_AGAIN, oid))
+            again = prev_status != _SEEN
+            ids_old = ids[old]
+            for j in np.nonzero(again | moved)[0]:  # only the objects with news: no per-object loop
+                if again[j]:
+                    events.append(self._event(t, EventKind.SEEN_AGAIN, ids_old[j]))
                 if moved[j]:
-                    events.append(self._event(t, EventKind.MOVED, oid, displacement=float(dn[j])))
+                    events.append(self._event(t, EventKind.MOVED, ids_old[j], displacement=float(dn[j])))
             self._P_ref[r[moved]] = P_anchor[old][moved]
 
         new = ~old

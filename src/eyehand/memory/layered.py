@@ -120,7 +120,8 @@ class LayeredMemory:
         self.rules = rules
         self.stm: dict[int, LayerEntry] = {}
         self.ltm: dict[int, LayerEntry] = {}
-        self._iconic: set[int] = set()
+        # ids in the store but no longer in the iconic layer (held by STM/LTM only): a small set
+        self._outside: set[int] = set()
         self._last: float | None = None
 
     # ---------------------------------------------------------------- view motion
@@ -153,11 +154,15 @@ class LayeredMemory:
         ids_seen = st._ids[:n][seen]
         P = st._P_view[:n][seen]
         looked = P[:, 1] >= np.cos(self.rules.look_cone) * np.linalg.norm(P, axis=1)
-        seen_set = set(ids_seen.tolist())
-        self._iconic |= seen_set
+
+        def seen_now(oid: int) -> bool:
+            return st._status[st._row[oid]] == _SEEN
+
+        self._outside = {oid for oid in self._outside if not seen_now(oid)}  # seen: iconic again
         for layer in (self.stm, self.ltm):
-            for oid in seen_set.intersection(layer):
-                layer[oid].refreshed = t
+            for oid, entry in layer.items():
+                if seen_now(oid):
+                    entry.refreshed = t
         reasons: dict[int, set[str]] = {int(i): {"looked_at"} for i in ids_seen[looked]}
         if self.rules.promote_moving:
             for e in events:
@@ -218,7 +223,8 @@ class LayeredMemory:
         n = st._n
         # iconic layer: by time since seen, then capacity by recency (ties: smaller id kept)
         ids, times = st._ids[:n], st._time[:n]
-        keep = np.isin(ids, np.fromiter(self._iconic, dtype=np.int64, count=len(self._iconic)))
+        in_iconic = ~np.isin(ids, np.fromiter(self._outside, dtype=np.int64, count=len(self._outside)))
+        keep = in_iconic.copy()
         r = self.retention["iconic"]
         if r.max_age is not None:
             keep &= (t - times) <= r.max_age
@@ -226,10 +232,10 @@ class LayeredMemory:
             alive = np.nonzero(keep)[0]
             order = np.lexsort((ids[alive], -times[alive]))
             keep[alive[order[r.capacity:]]] = False
-        new_iconic = set(ids[keep].tolist())
-        for oid in sorted(self._iconic - new_iconic):
-            out.append(MemoryEvent(t, EventKind.FORGOTTEN, oid, self.agent, layer="iconic"))
-        self._iconic = new_iconic
+        left = sorted(ids[in_iconic & ~keep].tolist())
+        out += [MemoryEvent(t, EventKind.FORGOTTEN, oid, self.agent, layer="iconic") for oid in left]
+        self._outside.update(left)
+        candidates = set(left)
         for name, layer in (("stm", self.stm), ("ltm", self.ltm)):
             r = self.retention[name]
             drop = [oid for oid, e in layer.items() if r.max_age is not None and t - e.refreshed > r.max_age]
@@ -241,8 +247,10 @@ class LayeredMemory:
                     del layer[e.object_id]
                     drop.append(e.object_id)
             out += [MemoryEvent(t, EventKind.FORGOTTEN, oid, self.agent, layer=name) for oid in drop]
-        gone = [oid for oid in st.known_ids() if oid not in self._iconic and oid not in self.stm and oid not in self.ltm]
+            candidates.update(drop)
+        gone = [oid for oid in candidates if oid in self._outside and oid not in self.stm and oid not in self.ltm]
         if gone:
+            self._outside.difference_update(gone)
             st._remove_rows(np.array([st._row[oid] for oid in gone]))
         return out
 
@@ -261,13 +269,16 @@ class LayeredMemory:
     def layers_of(self, object_id) -> tuple[str, ...]:
         """The layers holding ``object_id`` (empty if none)."""
         oid = check_object_id(object_id)
-        return tuple(name for name, held in zip(LAYERS, (self._iconic, self.stm, self.ltm)) if oid in held)
+        iconic = oid in self.store and oid not in self._outside
+        return tuple(name for name, held in zip(LAYERS, (iconic, oid in self.stm, oid in self.ltm)) if held)
 
     def layer_ids(self, layer: str) -> list[int]:
         """Ids held by ``layer`` ("iconic", "stm" or "ltm"), ascending."""
         if layer not in LAYERS:
             raise ValueError(f"layer must be one of {LAYERS}, got {layer!r}")
-        return sorted({"iconic": self._iconic, "stm": self.stm, "ltm": self.ltm}[layer])
+        if layer == "iconic":
+            return [oid for oid in self.store.known_ids() if oid not in self._outside]
+        return sorted(self.stm if layer == "stm" else self.ltm)
 
     def believed(self, object_id) -> Belief | None:
         """As :meth:`IconicMemory.believed`; ``source`` is the first layer holding it
@@ -283,12 +294,12 @@ class LayeredMemory:
         """Drop one object from every layer (no event), or everything when None."""
         self.store.forget(object_id)
         if object_id is None:
-            self._iconic.clear()
+            self._outside.clear()
             self.stm.clear()
             self.ltm.clear()
             return
         oid = check_object_id(object_id)
-        self._iconic.discard(oid)
+        self._outside.discard(oid)
         self.stm.pop(oid, None)
         self.ltm.pop(oid, None)
 
