@@ -192,11 +192,11 @@ class ReachController:
 
     def act(self, t: float, q: np.ndarray) -> None:
         if self.traj is not None:
-            q7, _, _ = self.traj.sample(t)
-            q[self._arm_idx(self.traj_side)] = q7
+            c = self._chains[self.traj_side]  # a re-targeted quintic can overshoot a limit slightly
+            q[c.joint_indices] = np.clip(self.traj.position_at(t), c.lower, c.upper)
         if self.spine_traj is not None:
             idx, traj = self.spine_traj
-            q[idx] = traj.sample(t)[0]
+            q[idx] = traj.position_at(t)
 
     # ------------------------------------------------------------------ phase starts
     def _choose_hand(self, oid) -> str:
