@@ -6,7 +6,7 @@ import pytest
 
 from eyehand.memory import (EventKind, LayeredMemory, MemoryModel, PromotionRules, Retention, Visibility,
                             observations_from_points)
-from eyehand.transforms import apply, cartesian_from_spherical, heading2world, invert, rot_z, transform
+from eyehand.transforms import apply, cartesian_from_spherical, heading2world, rot_z, transform
 
 DEG = np.pi / 180.0
 
@@ -39,19 +39,30 @@ def test_looked_at_objects_are_promoted_peripheral_ones_are_not():
 
 def test_rehearsal_reach_target_and_moving_reach_ltm():
     mem = LayeredMemory()
-    for k in range(3):  # looked at in three looks -> LTM (ltm_rehearsals = 3)
-        mem.observe(obs({1: at(2.0), 2: at(30.0), 3: at(-30.0)}, 0.1 * k), 0.1 * k)
-        assert (1 in mem.ltm) == (k == 2)
+    scene = {1: at(2.0), 2: at(30.0), 3: at(-30.0)}
+    for k in range(10):  # looked at on ten looks at 10 Hz: one rehearsal a second, not one a look
+        mem.observe(obs(scene, 0.1 * k), 0.1 * k)
+    assert mem.stm[1].rehearsals == 1 and 1 not in mem.ltm
+    mem.observe(obs(scene, 1.0), 1.0)
+    assert mem.stm[1].rehearsals == 2 and 1 not in mem.ltm
+    mem.observe(obs(scene, 2.0), 2.0)  # third rehearsal -> LTM (ltm_rehearsals = 3)
     assert mem.ltm[1].rehearsals == 3 and promoted(mem, "ltm") == [1]
     # a reach target enters STM and LTM at once
-    assert mem.mark_interest(2, 0.3, "reach_target") is True
+    assert mem.mark_interest(2, 2.1, "reach_target") is True
     assert mem.layers_of(2) == ("iconic", "stm", "ltm") and mem.ltm[2].reasons == {"reach_target"}
-    assert mem.mark_interest(7, 0.3) is False  # never seen: nothing to promote
+    assert mem.mark_interest(7, 2.1) is False  # never seen: nothing to promote
     # seen moving -> STM (object 3 is peripheral, never looked at)
-    mem.observe(obs({1: at(2.0), 2: at(30.0), 3: at(-30.0) + (0.0, 0.0, 0.3)}, 0.4), 0.4)
+    mem.observe(obs({1: at(2.0), 2: at(30.0), 3: at(-30.0) + (0.0, 0.0, 0.3)}, 2.2), 2.2)
     assert mem.stm[3].reasons == {"moving"} and 3 not in mem.ltm
     with pytest.raises(ValueError, match="reason"):
-        mem.mark_interest(1, 0.5, "curious")
+        mem.mark_interest(1, 2.5, "curious")
+    with pytest.raises(ValueError, match="go back"):
+        mem.observe({}, 2.15)
+    # every look counts when the interval is 0
+    eager = LayeredMemory(rules=PromotionRules(rehearsal_interval=0.0))
+    for k in range(3):
+        eager.observe(obs(scene, 0.1 * k), 0.1 * k)
+    assert 1 in eager.ltm
 
 
 def test_forgetting_by_age_layer_by_layer():

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..validate import check_positive
+from ..validate import check_nonnegative, check_positive
 from .base import Belief, ViewQuery, check_object_id
 from .events import KIND_ORDER, EventKind, EventLog, MemoryEvent
 from .iconic import IconicMemory, _SEEN, _check_time, _optional_limit
@@ -55,8 +55,11 @@ class PromotionRules:
     promote_moving : bool
         Promote an object when a ``moved`` event fires for it. Default True.
     ltm_rehearsals : int
-        An STM object promoted again in this many looks in all (each look counts once) enters LTM.
-        Default 3.
+        An STM object rehearsed this many times in all enters LTM. Default 3.
+    rehearsal_interval : float
+        Seconds; a promotion of an object already in STM counts as a new rehearsal only this long
+        after the last counted one, so three glances a second apart, or two seconds of sustained
+        looking, make an LTM object, but three consecutive looks at 10 Hz do not. Default 1.0.
     reach_to_ltm : bool
         ``mark_interest(..., reason="reach_target")`` puts the object in LTM at once. Default True.
     """
@@ -64,6 +67,7 @@ class PromotionRules:
     look_cone: float = float(np.radians(10.0))
     promote_moving: bool = True
     ltm_rehearsals: int = 3
+    rehearsal_interval: float = 1.0
     reach_to_ltm: bool = True
 
     def __post_init__(self) -> None:
@@ -71,6 +75,7 @@ class PromotionRules:
         if self.look_cone > np.pi:
             raise ValueError(f"look_cone must be <= pi rad, got {self.look_cone!r}")
         _optional_limit("ltm_rehearsals", self.ltm_rehearsals, int)
+        check_nonnegative("rehearsal_interval", self.rehearsal_interval)
 
 
 @dataclass(slots=True)
@@ -82,6 +87,7 @@ class LayerEntry:
     refreshed: float
     rehearsals: int = 1
     reasons: set[str] = field(default_factory=set)
+    last_rehearsal: float = 0.0
 
 
 class LayeredMemory:
@@ -145,8 +151,10 @@ class LayeredMemory:
 
         Returns the store's events followed by this memory's ``promoted``/``forgotten`` events.
         """
-        events = self.store.observe(percept, time, eye2world, view)
-        t = float(time)
+        t = _check_time("time", time)
+        if self._last is not None and t < self._last:
+            raise ValueError(f"time must not go back: got {t!r} after {self._last!r}")
+        events = self.store.observe(percept, t, eye2world, view)
         self._last = t
         st = self.store
         n = st._n
@@ -179,20 +187,23 @@ class LayeredMemory:
     def _promote(self, oid: int, t: float, reasons: set[str], to_ltm: bool, out: list) -> None:
         e = self.stm.get(oid)
         if e is None:
-            e = self.stm[oid] = LayerEntry(oid, t, t, 1, set(reasons))
+            e = self.stm[oid] = LayerEntry(oid, t, t, 1, set(reasons), t)
             out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="stm"))
         else:
-            e.rehearsals += 1
+            if t - e.last_rehearsal >= self.rules.rehearsal_interval:
+                e.rehearsals += 1
+                e.last_rehearsal = t
             e.refreshed = t
             e.reasons |= reasons
         if to_ltm or e.rehearsals >= self.rules.ltm_rehearsals:
             f = self.ltm.get(oid)
             if f is None:
-                self.ltm[oid] = LayerEntry(oid, t, t, e.rehearsals, set(e.reasons))
+                self.ltm[oid] = LayerEntry(oid, t, t, e.rehearsals, set(e.reasons), e.last_rehearsal)
                 out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="ltm"))
             else:
                 f.refreshed = t
-                f.rehearsals = max(f.rehearsals + 1, e.rehearsals)
+                f.rehearsals = max(f.rehearsals, e.rehearsals)
+                f.last_rehearsal = e.last_rehearsal
                 f.reasons |= e.reasons
 
     def mark_interest(self, object_id, time: float, reason: str = "reach_target") -> bool:
