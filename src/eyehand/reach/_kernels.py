@@ -531,6 +531,36 @@ def analytic(p_r, u_v, f_v, Lu, Lf, h, axes_r, has_orient, Rd_r, lower, upper, r
 
 # --- one solve -----------------------------------------------------------------------------------
 @numba.njit(cache=True)
+def _correct(corrector, origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol, ori_tol, max_iter, lam):
+    if corrector == DLS:
+        return dls(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol, ori_tol, max_iter, lam)
+    return ccd(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol, ori_tol, max_iter)
+
+
+@numba.njit(cache=True)
+def _goal_error(origins, axes, tip, q, goal, has_orient, Rd, w_p, w_o):
+    P = np.empty((7, 3))
+    A = np.empty((7, 3))
+    pe = np.empty(3)
+    Rh = np.empty((3, 3))
+    fk_state(origins, axes, q, tip, P, A, pe, Rh)
+    e = _dist(goal, pe)
+    if has_orient:
+        e += orientation_error(Rh, Rd) * math.sqrt(w_o / w_p)
+    return e
+
+
+@numba.njit(cache=True)
+def _at_goal(origins, axes, tip, q, goal, has_orient, Rd, tol, ori_tol):
+    P = np.empty((7, 3))
+    A = np.empty((7, 3))
+    pe = np.empty(3)
+    Rh = np.empty((3, 3))
+    fk_state(origins, axes, q, tip, P, A, pe, Rh)
+    return _dist(goal, pe) <= tol and (not has_orient or orientation_error(Rh, Rd) <= ori_tol)
+
+
+@numba.njit(cache=True)
 def solve_one(
     p, sign, coeffs, dist_scale, use_start, q_start, corrector,
     origins, axes, axes_r, lower, upper, tip, Lu, Lf, neutral,
@@ -588,17 +618,28 @@ def solve_one(
         fk_state(origins, axes, q, tip, Pw, Aw, pe, Rh)
         ok = _dist(goal, pe) <= tol and (not has_orient or orientation_error(Rh, Rd) <= ori_tol)
         if not ok:
-            if corrector == DLS:
-                iters = dls(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol, ori_tol, max_iter, lam)
-            else:
-                iters = ccd(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol, ori_tol, max_iter)
+            iters = _correct(corrector if corrector == DLS else CCD, origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol, ori_tol, max_iter, lam)
     else:
         for i in range(7):
             q[i] = q_start[i] if use_start else q_model[i]
-        if corrector == CCD:
-            iters = ccd(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol, ori_tol, max_iter)
-        else:
-            iters = dls(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol, ori_tol, max_iter, lam)
+        iters = _correct(corrector, origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol, ori_tol, max_iter, lam)
+        if iters < max_iter and not _at_goal(origins, axes, tip, q, goal, has_orient, Rd, tol, ori_tol):
+            # stalled at a joint limit: one restart from the straight arm pointing at the target
+            q2 = q.copy()
+            far = np.empty(3)
+            for i in range(3):
+                far[i] = p_r[i] * (2.0 * reach / max(dp, 1e-9))
+            analytic(far, u_v, f_v, Lu, Lf, h, axes_r, False, Rd_r, lower, upper, q[2], q[4:7].copy(), q2)
+            # ... with the elbow bent to the target distance (law of cosines): off the straight-arm
+            # singularity, so that CCD's shoulder steps only have to fix the direction
+            Lfe = Lf + h
+            ce = (dp * dp - Lu * Lu - Lfe * Lfe) / (2.0 * Lu * Lfe)
+            q2[3] = min(upper[3], max(lower[3], math.acos(min(1.0, max(-1.0, ce)))))
+            it2 = _correct(corrector, origins, axes, lower, upper, tip, q2, goal, has_orient, Rd, w_p, w_o, tol, ori_tol, max_iter - iters, lam)
+            if _goal_error(origins, axes, tip, q2, goal, has_orient, Rd, w_p, w_o) < _goal_error(origins, axes, tip, q, goal, has_orient, Rd, w_p, w_o):
+                for i in range(7):
+                    q[i] = q2[i]
+            iters += it2
     Pw = np.empty((7, 3))
     Aw = np.empty((7, 3))
     pe = np.empty(3)
