@@ -74,6 +74,8 @@ class Agent:
         A running request is cancelled first (status ``cancelled``). Returns the new request.
         """
         obj = self.world._object_by_name(target)
+        if obj.owner is not None:
+            raise ValueError(f"unknown object {target!r} to reach: it is a body segment of agent {obj.owner[0]!r}")
         if hand is not None:
             check_choice("hand", hand, HANDS)
         for r in self.requests:
