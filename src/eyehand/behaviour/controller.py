@@ -138,6 +138,7 @@ class ReachController:
             self._finish(Status.CANCELLED, self.agent.world.time)
         self.active = req
         self._pending = True
+        self.agent._still = False
         self._hand_requested = req.hand is not None
         if hasattr(self.agent.memory, "mark_interest") and self.agent.memory.believed(req.target_id) is not None:
             self.agent.memory.mark_interest(req.target_id, self.agent.world.time, reason="reach_target")
@@ -189,6 +190,14 @@ class ReachController:
                     self._finish(nxt, t)
         elif ph == Phase.SEARCH:
             self._search_step(t)
+
+    def moving(self, t: float) -> bool:
+        """Is a request running or a trajectory still under way at ``t``?"""
+        if self.active is not None:
+            return True
+        if self.traj is not None and t <= self.traj.t_end + 1e-9:
+            return True
+        return self.spine_traj is not None and t <= self.spine_traj[1].t_end + 1e-9
 
     def act(self, t: float, q: np.ndarray) -> None:
         if self.traj is not None:

@@ -6,9 +6,11 @@ percepts (its own renders) and its memory. True positions are used only to *scor
 """
 from __future__ import annotations
 
+from time import perf_counter as _clock  # stage costs only; never feeds a decision
+
 import numpy as np
 
-from ..behaviour.phases import Phase, ReachRequest, Status
+from ..behaviour.phases import ReachRequest
 from ..body import (
     build_humanoid,
     eye2world,
@@ -18,7 +20,7 @@ from ..body import (
     posture,
     shoulder2world,
 )
-from ..transforms import apply, invert, look_rotation, transform
+from ..transforms import apply, look_rotation, transform
 from ..validate import check_choice, check_finite_array
 
 HANDS = ("right", "left")
@@ -65,6 +67,8 @@ class Agent:
         self.head_id = 0
         self.events: list = []  # (time, kind, object_name)
         self.gaze_settled_at: float | None = 0.0
+        self._still = False  # True once a full act() ran with nothing moving
+        self.moved = True  # did the last act() change the body? (the world then updates the scene)
         self._gaze_point = None
 
     # ------------------------------------------------------------------ requests (public API)
@@ -146,6 +150,8 @@ class Agent:
             q[m.index("eye_pitch" + s)] = np.clip(el - pitch, *m.limits("eye_pitch" + s))
         forward_kinematics(m, q, self.root2world, out=self.frames2world)
         self.eye2world = eye2world(m, self.frames2world)
+        self._still = False
+        self.moved = True
 
     # ------------------------------------------------------------------ geometry helpers
     def shoulder_in_world(self, side: str) -> np.ndarray:
@@ -175,23 +181,30 @@ class Agent:
         self._gaze_point = np.asarray(p_in_world, dtype=float).copy()
         self.gaze.look_at_point(self._gaze_point, t)
         self.gaze_settled_at = None
+        self._still = False
 
     def gaze_direction(self, azimuth: float, elevation: float, t: float) -> None:
         """Start a gaze shift to a direction of the chest frame (rad)."""
         self._gaze_point = None
         self.gaze.look_direction(azimuth, elevation, t, frame="chest")
         self.gaze_settled_at = None
+        self._still = False
 
     # ------------------------------------------------------------------ stages (called by World)
     def perceive(self, t: float) -> None:
         w = self.world
+        t0 = _clock()
         percept = w._vision.perceive(w.scene, self.eye2world, t, exclude_ids=(self.head_id,))
+        t1 = _clock()
         self.percept = percept
         self.n_renderings += 1
         self.vision_seconds += percept.elapsed_s
         w.scheduler.record_vision_time(percept.elapsed_s)
         for ev in self.memory.observe(percept, t, self.eye2world, view=percept) or ():
             self._record_event(ev)
+        cost = w.stage_seconds
+        cost["vision"] += t1 - t0
+        cost["memory"] += _clock() - t1
 
     def inspect(self, object_id: int, t: float):
         """A narrow, high-acuity look toward ``object_id``'s perceived direction (covert attention).
@@ -210,14 +223,25 @@ class Agent:
         return out
 
     def decide(self, t: float) -> None:
+        t0 = _clock()
         self.controller.decide(t)
         if self.controller.active is None and self.look_target is not None and self.look_target[0] in ("agent", "object"):
             # keep tracking a look target whenever it is seen again
             self._aim_gaze_at_look_target(t, only_if_seen=True)
+        self.world.stage_seconds["behaviour"] += _clock() - t0
 
     def act(self, t: float, dt: float) -> None:
+        # A still agent (no request, no trajectory, gaze settled, not walking) costs nothing:
+        # its posture, eye and memory frame are exactly as after the last full update.
+        moving = self.controller.moving(t) or self.walk is not None or not self.gaze.settled
+        if self._still and not moving:
+            self.moved = False
+            return
+        self._still = not moving
+        self.moved = True
         old_eye = self.eye2world
         q = self.q
+        t0 = _clock()
         self.controller.act(t, q)
         self._walk_step(t, q)
         self.gaze.update(t, q, self.root2world, out=q)
@@ -225,7 +249,11 @@ class Agent:
             self.gaze_settled_at = t
         forward_kinematics(self.model, q, self.root2world, out=self.frames2world)
         self.eye2world = eye2world(self.model, self.frames2world)
+        t1 = _clock()
         self.memory.on_view_moved(old_eye, self.eye2world)
+        cost = self.world.stage_seconds
+        cost["motion"] += t1 - t0
+        cost["memory"] += _clock() - t1
 
     # ------------------------------------------------------------------ internals
     def _record_event(self, ev) -> None:

@@ -8,7 +8,7 @@ and are kept out of everything that feeds decisions).
 """
 from __future__ import annotations
 
-import math
+from time import perf_counter as _clock
 
 import numpy as np
 
@@ -55,6 +55,8 @@ class World:
         self._seedseq = np.random.SeedSequence(self.seed)
         self._agent_seeds: dict[str, np.random.SeedSequence] = {}
         self._body_ids = np.zeros(0, dtype=np.int64)
+        self.stage_seconds = {"vision": 0.0, "memory": 0.0, "behaviour": 0.0, "motion": 0.0, "scene": 0.0}
+        """Wall-clock seconds spent per stage (for benchmarks; never used by the simulation)."""
         self._removed: dict[str, object] = {}  # objects that left the scene: agents may still ask for them
 
     # ------------------------------------------------------------------ building
@@ -144,7 +146,9 @@ class World:
         t_next = t + self.dt
         for a in agents.values():
             a.act(t_next, self.dt)
+        t0 = _clock()
         self._update_body_poses()
+        self.stage_seconds["scene"] += _clock() - t0
         self.steps += 1
         self.time = self.steps * self.dt  # no accumulated round-off
         if self.telemetry is not None:
@@ -173,9 +177,11 @@ class World:
         ids = []
         poses = []
         for a in self.agents.values():
-            ids.append(a.body_ids)
-            poses.append(a.frames2world[a.body_frames])
-        self.scene.set_poses(np.concatenate(ids), np.concatenate(poses))
+            if a.moved:
+                ids.append(a.body_ids)
+                poses.append(a.frames2world[a.body_frames])
+        if ids:
+            self.scene.set_poses(np.concatenate(ids), np.concatenate(poses))
 
     # ------------------------------------------------------------------ internals used by agents
     def _object_by_name(self, name: str):

@@ -1,0 +1,74 @@
+"""Benchmark: ``bar-crowd`` at several sizes, simulated seconds per wall second, and the cost per
+agent-tick split into vision (render + scan), memory (observe + re-expression), behaviour (decide)
+and motion (trajectories, gaze, forward kinematics). Built-in renderer, passive attention at 5 Hz,
+60 Hz simulation, one process."""
+from __future__ import annotations
+
+import platform
+import time
+
+import numpy as np
+
+
+def _one(n_agents: int, seconds: float, seed: int = 0, warmup: float = 0.25) -> dict:
+    from ..scenarios import build_world, load
+
+    data = load("bar-crowd", agents=n_agents, seed=seed)
+    t0 = time.perf_counter()
+    w = build_world(data, record=False)
+    setup = time.perf_counter() - t0
+    w.run(warmup)  # compile/caches, first looks
+    for k in w.stage_seconds:
+        w.stage_seconds[k] = 0.0
+    renders0 = sum(a.n_renderings for a in w.agents.values())
+    tick_times = []
+    n_ticks = int(round(seconds / w.dt))
+    t0 = time.perf_counter()
+    for _ in range(n_ticks):
+        s = time.perf_counter()
+        w.step()
+        tick_times.append(time.perf_counter() - s)
+    wall = time.perf_counter() - t0
+    agent_ticks = n_ticks * n_agents
+    renders = sum(a.n_renderings for a in w.agents.values()) - renders0
+    statuses = [a.requests[-1].status.value for a in w.agents.values() if a.requests and a.requests[-1].status]
+    tt = np.array(tick_times) * 1e3
+    return {
+        "agents": n_agents,
+        "simulated_s": n_ticks * w.dt,
+        "wall_s": wall,
+        "setup_s": setup,
+        "realtime_factor": (n_ticks * w.dt) / wall,
+        "tick_ms_median": float(np.median(tt)),
+        "tick_ms_p99": float(np.percentile(tt, 99)),
+        "renderings_per_s": renders / (n_ticks * w.dt),
+        "us_per_agent_tick": {k: 1e6 * v / agent_ticks for k, v in w.stage_seconds.items()},
+        "us_per_agent_tick_total": 1e6 * wall / agent_ticks,
+        "reached": statuses.count("reached"),
+        "requests_done": len(statuses),
+    }
+
+
+def run(sizes=(10, 100, 1000), seconds: float | None = None, seed: int = 0) -> dict:
+    rows = {}
+    for n in sizes:
+        secs = seconds if seconds is not None else (3.0 if n <= 100 else 1.0)
+        rows[str(n)] = _one(int(n), secs, seed)
+    return {
+        "benchmark": "crowd",
+        "machine": {"python": platform.python_version(), "platform": platform.platform(), "processor": platform.processor()},
+        **rows,
+    }
+
+
+def print_table(result: dict) -> None:
+    print("bar-crowd, built-in renderer, passive attention 5 Hz, 60 Hz simulation, one process")
+    print(f"{'agents':>7} {'rt factor':>10} {'tick med ms':>12} {'tick p99 ms':>12} {'renders/s':>10} "
+          f"{'vision':>8} {'memory':>8} {'behav.':>8} {'motion':>8} {'scene':>8} {'total us/agent-tick':>20}")
+    for k, r in result.items():
+        if not isinstance(r, dict) or "agents" not in r:
+            continue
+        c = r["us_per_agent_tick"]
+        print(f"{r['agents']:>7} {r['realtime_factor']:>10.2f} {r['tick_ms_median']:>12.2f} {r['tick_ms_p99']:>12.2f} "
+              f"{r['renderings_per_s']:>10.0f} {c['vision']:>8.1f} {c['memory']:>8.1f} {c['behaviour']:>8.1f} "
+              f"{c['motion']:>8.1f} {c['scene']:>8.1f} {r['us_per_agent_tick_total']:>20.1f}")
