@@ -153,6 +153,11 @@ def ccd(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol
     prev = 1e300
     stall = 0
     it = 0
+    # with the wrist as end point and no orientation goal, pronation and the wrist joints cannot
+    # move it (their axes pass through it): start the sweep at the elbow
+    first = 6
+    if not has_orient and tip[0] == 0.0 and tip[1] == 0.0 and tip[2] == 0.0:
+        first = 3
     while True:
         fk_state(origins, axes, q, tip, P, A, pe, Rh)
         e = _dist(goal, pe)
@@ -169,7 +174,7 @@ def ccd(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol
         else:
             stall = 0
         prev = obj
-        for i in range(6, -1, -1):
+        for i in range(first, -1, -1):
             a = A[i]
             for m in range(3):
                 c[m] = pe[m] - P[i, m]

@@ -267,25 +267,14 @@ class ReachSolver:
             req[4] = 0.0
         out = np.empty(K.OUT_SIZE)
         K.solve_packed(self._cfg, self._max_iter, self._lam, self._code, req, out)
-        if out[17] < 0.0:  # the kernel checks finiteness (cheaper than numpy here)
+        pos_err, ori_err, iters, status = out[14:18].tolist()
+        if status < 0.0:  # the kernel checks finiteness (cheaper than numpy here)
             raise ValueError(f"p_target_in_shoulder must be finite, got {p_target_in_shoulder!r}")
-        q = out[0:7]
-        q_model = out[7:14]
-        info = out[14:21]
+        # views into the fresh arrays out and req: nothing else holds them
         return ReachResult(
-            status=STATUSES[int(info[3])],
-            q=q,
-            joint_names=self.joint_names,
-            q_model=q_model,
-            p_end_in_shoulder=info[4:7].copy(),
-            p_target_in_shoulder=p.copy(),
-            position_error=float(info[0]),
-            orientation_error=float(info[1]) if has_orient else None,
-            iterations=int(info[2]),
-            side=self.side,
-            model=self.model,
-            corrector=self.corrector,
-            end_point=self.params.end_point,
+            STATUSES[int(status)], out[0:7], self.joint_names, out[7:14], out[18:21], req[0:3],
+            pos_err, ori_err if has_orient else None, int(iters), self.side, self.model,
+            self.corrector, self.params.end_point,
         )
 
     def solve_batch(self, P_targets_in_shoulder, *, Q_start=None, orientations=None) -> dict:
