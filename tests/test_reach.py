@@ -130,7 +130,7 @@ def test_orientation_goal(side):
     assert np.all(acc["position_error"][ok] <= 1e-3) and np.all(acc["orientation_error"][ok] <= np.radians(1.0))
     for corrector in ("ccd", "dls"):
         out = ReachSolver(BODY, side, "visual", corrector).solve_batch(P, orientations=RD)
-        assert np.mean(out["status"] == "reached") >= 0.8, corrector
+        assert np.mean(out["status"] == "reached") >= 0.9, corrector
         assert np.all(out["q"] >= chain.lower) and np.all(out["q"] <= chain.upper)
 
 
@@ -252,7 +252,7 @@ def test_warm_start_from_the_current_posture():
     P, Q = reachable_targets(chain, 200, seed=61)
     Q_start = natural_postures(chain, 200, seed=62)
     # from an arbitrary current posture CCD meets more joint-limit traps than from the model
-    # posture (about 92% here); DLS and the analytic solver do not depend on the start as much
+    # posture (91.5% here); DLS and the analytic solver do not depend on the start as much
     rates = {}
     for corrector in ("ccd", "dls", "accurate"):
         out = ReachSolver(BODY, "right", "visual", corrector).solve_batch(P, Q_start=Q_start)
