@@ -1,0 +1,244 @@
+"""Reading a recorded run (``eyehand run --out DIR``) back for the replay viewer.
+
+The bodies and objects come from ``scene.glb`` (eyehand's own export, see
+:mod:`eyehand.outputs.gltf`): every object node and every body segment node holds its pose in the
+eyehand world frame (under the one root node that turns z-up into Y-up), sampled at every tick, so
+walking agents, moved, added and removed objects replay exactly without re-running anything.
+Phases, targets, attention and the line of sight come from ``telemetry.csv``; the memory markers
+from ``beliefs.csv`` (sampled every few ticks); the scenario name from ``summary.json``.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .net import ViewerError
+
+REQUIRED = ("summary.json", "telemetry.csv", "scene.glb")
+HIDDEN_BELOW_Z = -500.0  # the export parks absent objects at z = -1000
+_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+_DTYPES = {5126: np.float32, 5125: np.uint32, 5123: np.uint16, 5121: np.uint8}
+
+
+@dataclass
+class Track:
+    """One rigid part over time: triangles in its own frame and its poses in the world."""
+
+    name: str
+    vertices: np.ndarray  # (V, 3) float32, part frame, m
+    faces: np.ndarray  # (F, 3) uint32
+    poses: np.ndarray  # (n_times, 4, 4) float64, part2world
+
+    def visible(self, k: int) -> bool:
+        return bool(self.poses[k, 2, 3] > HIDDEN_BELOW_Z)
+
+
+@dataclass
+class AgentTrack:
+    name: str
+    segments: list  # of Track (segments with a mesh)
+    eye2world: np.ndarray  # (n_times, 4, 4) cyclopean eye: eye_r rotation, midpoint of the eyes
+    phase: list = field(default_factory=list)  # per tick
+    target: list = field(default_factory=list)
+    attention: list = field(default_factory=list)
+    beliefs: list = field(default_factory=list)  # sorted (time, {object: (3,) believed position})
+
+
+@dataclass
+class Recording:
+    folder: Path
+    summary: dict
+    times: np.ndarray  # (n,) s
+    objects: list  # of Track
+    agents: dict  # name -> AgentTrack
+
+    @property
+    def scenario(self) -> str:
+        return str(self.summary.get("scenario", "?"))
+
+    def index_at(self, t: float) -> int:
+        """The last sample at or before ``t`` (the first one before the start)."""
+        return int(np.clip(np.searchsorted(self.times, t + 1e-9, side="right") - 1, 0, len(self.times) - 1))
+
+
+def _matrix(translation, rotation_xyzw) -> np.ndarray:
+    x, y, z, w = (float(v) for v in rotation_xyzw)
+    n = np.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    T = np.eye(4)
+    T[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    T[:3, 3] = translation
+    return T
+
+
+def _matrices(trans: np.ndarray, quat_xyzw: np.ndarray) -> np.ndarray:
+    q = np.asarray(quat_xyzw, dtype=np.float64)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    x, y, z, w = q.T
+    T = np.tile(np.eye(4), (len(q), 1, 1))
+    T[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    T[:, 0, 1] = 2 * (x * y - z * w)
+    T[:, 0, 2] = 2 * (x * z + y * w)
+    T[:, 1, 0] = 2 * (x * y + z * w)
+    T[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    T[:, 1, 2] = 2 * (y * z - x * w)
+    T[:, 2, 0] = 2 * (x * z - y * w)
+    T[:, 2, 1] = 2 * (y * z + x * w)
+    T[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    T[:, :3, 3] = trans
+    return T
+
+
+def read_glb(path) -> tuple[dict, bytes]:
+    """(JSON dict, BIN chunk) of a binary glTF file; ViewerError if it is not one."""
+    data = Path(path).read_bytes()
+    if len(data) < 20 or data[:4] != b"glTF":
+        raise ViewerError(f"{str(path)!r} is not a binary glTF (.glb) file")
+    _, _, total = struct.unpack_from("<4sII", data, 0)
+    off, doc, blob = 12, None, b""
+    while off + 8 <= min(total, len(data)):
+        length, kind = struct.unpack_from("<I4s", data, off)
+        chunk = data[off + 8: off + 8 + length]
+        if kind == b"JSON":
+            doc = json.loads(chunk.decode("utf-8"))
+        elif kind == b"BIN\0":
+            blob = chunk
+        off += 8 + length
+    if doc is None:
+        raise ViewerError(f"{str(path)!r} has no JSON chunk")
+    return doc, blob
+
+
+def _accessor(doc: dict, blob: bytes, index: int) -> np.ndarray:
+    acc = doc["accessors"][index]
+    view = doc["bufferViews"][acc["bufferView"]]
+    dtype = np.dtype(_DTYPES[acc["componentType"]])
+    ncomp = _COMPONENTS[acc["type"]]
+    start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+    stride = view.get("byteStride")
+    count = acc["count"]
+    if stride and stride != ncomp * dtype.itemsize:
+        raise ViewerError("interleaved glTF buffers are not supported (not an eyehand export?)")
+    arr = np.frombuffer(blob, dtype=dtype, count=count * ncomp, offset=start)
+    return arr.reshape(count, ncomp) if ncomp > 1 else arr
+
+
+def _mesh(doc, blob, mesh_index) -> tuple[np.ndarray, np.ndarray]:
+    Vs, Fs, base = [], [], 0
+    for prim in doc["meshes"][mesh_index]["primitives"]:
+        V = _accessor(doc, blob, prim["attributes"]["POSITION"]).astype(np.float32)
+        F = _accessor(doc, blob, prim["indices"]).astype(np.uint32).reshape(-1, 3)
+        Vs.append(V)
+        Fs.append(F + base)
+        base += len(V)
+    return np.concatenate(Vs), np.concatenate(Fs)
+
+
+def load_scene_glb(path):
+    """Objects and bodies of an eyehand ``scene.glb``.
+
+    Returns ``(times (n,), objects [Track], bodies {name: {segment: (mesh or None, poses (n, 4, 4))}})``.
+    """
+    doc, blob = read_glb(path)
+    nodes = doc.get("nodes", [])
+    roots = [nodes[i] for i in doc["scenes"][doc.get("scene", 0)]["nodes"]]
+    root = next((r for r in roots if r.get("name") == "eyehand_world"), None)
+    if root is None:
+        raise ViewerError(f"{str(path)!r} has no eyehand_world root node (not an eyehand export)")
+    channels: dict[int, dict] = {}
+    times = None
+    for anim in doc.get("animations", []):
+        for ch in anim["channels"]:
+            s = anim["samplers"][ch["sampler"]]
+            t = _accessor(doc, blob, s["input"]).astype(np.float64)
+            times = t if times is None else times
+            channels.setdefault(ch["target"]["node"], {})[ch["target"]["path"]] = _accessor(doc, blob, s["output"])
+    if times is None:
+        times = np.zeros(1)
+    n = len(times)
+
+    def poses(i: int) -> np.ndarray:
+        node = nodes[i]
+        ch = channels.get(i, {})
+        tr = ch.get("translation")
+        rot = ch.get("rotation")
+        if tr is None and rot is None:
+            return np.repeat(_matrix(node.get("translation", (0, 0, 0)), node.get("rotation", (0, 0, 0, 1)))[None], n, axis=0)
+        tr = np.asarray(tr if tr is not None else np.tile(node.get("translation", (0, 0, 0)), (n, 1)), dtype=np.float64)
+        rot = rot if rot is not None else np.tile(node.get("rotation", (0, 0, 0, 1)), (n, 1))
+        return _matrices(tr, rot)
+
+    objects, bodies = [], {}
+    for i in root.get("children", []):
+        node = nodes[i]
+        if "mesh" in node:
+            V, F = _mesh(doc, blob, node["mesh"])
+            objects.append(Track(node.get("name", f"object{i}"), V, F, poses(i)))
+        elif node.get("children"):
+            body = node.get("name", f"body{i}")
+            segs = {}
+            for c in node["children"]:
+                cn = nodes[c]
+                seg = cn.get("name", "").split(".", 1)[-1]
+                mesh = _mesh(doc, blob, cn["mesh"]) if "mesh" in cn else None
+                segs[seg] = (mesh, poses(c))
+            bodies[body] = segs
+    return times, objects, bodies
+
+
+def _read_csv(path: Path) -> list[dict]:
+    with path.open(newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def load_recording(folder) -> Recording:
+    """A run folder -> :class:`Recording`. Only reads; ViewerError naming what is wrong."""
+    d = Path(folder)
+    if not d.is_dir():
+        raise ViewerError(f"--replay {str(d)!r} is not a folder (expected the --out folder of eyehand run)")
+    missing = [f for f in REQUIRED if not (d / f).is_file()]
+    if missing:
+        raise ViewerError(f"--replay {str(d)!r} is not a recorded run: missing {', '.join(missing)} "
+                          f"(write one with: eyehand run SCENARIO --out {d})")
+    try:
+        summary = json.loads((d / "summary.json").read_text(encoding="utf-8"))
+        if not isinstance(summary, dict):
+            raise ValueError("summary.json is not a JSON object")
+        times, objects, bodies = load_scene_glb(d / "scene.glb")
+        rows = _read_csv(d / "telemetry.csv")
+        belief_rows = _read_csv(d / "beliefs.csv") if (d / "beliefs.csv").is_file() else []
+    except ViewerError:
+        raise
+    except (OSError, ValueError, KeyError, IndexError, TypeError, UnicodeDecodeError, struct.error) as exc:
+        raise ViewerError(f"--replay {str(d)!r}: cannot read the recording: {exc}") from None
+    agents: dict[str, AgentTrack] = {}
+    for name, segs in bodies.items():
+        if "eye_r" not in segs or "eye_l" not in segs:
+            raise ViewerError(f"--replay {str(d)!r}: body {name!r} in scene.glb has no eye nodes")
+        eye = segs["eye_r"][1].copy()
+        eye[:, :3, 3] = 0.5 * (segs["eye_r"][1][:, :3, 3] + segs["eye_l"][1][:, :3, 3])
+        tracks = [Track(f"{name}.{s}", m[0], m[1], P) for s, (m, P) in segs.items() if m is not None]
+        agents[name] = AgentTrack(name, tracks, eye)
+    for r in rows:
+        a = agents.get(r.get("agent"))
+        if a is not None:
+            a.phase.append(r.get("phase", ""))
+            a.target.append(r.get("target", ""))
+            a.attention.append(r.get("attention", ""))
+    by_time: dict[str, dict[float, dict]] = {}
+    try:
+        for r in belief_rows:
+            p = np.array([float(r["believed_x"]), float(r["believed_y"]), float(r["believed_z"])])
+            by_time.setdefault(r["agent"], {}).setdefault(float(r["time"]), {})[r["object"]] = p
+    except (KeyError, ValueError) as exc:
+        raise ViewerError(f"--replay {str(d)!r}: bad beliefs.csv: {exc}") from None
+    for name, a in agents.items():
+        a.beliefs = sorted(by_time.get(name, {}).items())
+    return Recording(d, summary, times, objects, agents)
