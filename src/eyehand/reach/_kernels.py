@@ -34,17 +34,15 @@ def _dot(a, b):
 
 
 @numba.njit(cache=True)
-def _rotate(a, phi, v, out):
-    """Rodrigues: ``out = Rot(a, phi) v`` (``a`` unit); ``out`` may be ``v``."""
-    c = math.cos(phi)
-    s = math.sin(phi)
+def _rotate_cs(a, c, s, v):
+    """In place ``v = Rot(a, phi) v`` given ``c = cos phi``, ``s = sin phi``."""
     ad = (a[0] * v[0] + a[1] * v[1] + a[2] * v[2]) * (1.0 - c)
     x = v[0] * c + (a[1] * v[2] - a[2] * v[1]) * s + a[0] * ad
     y = v[1] * c + (a[2] * v[0] - a[0] * v[2]) * s + a[1] * ad
     z = v[2] * c + (a[0] * v[1] - a[1] * v[0]) * s + a[2] * ad
-    out[0] = x
-    out[1] = y
-    out[2] = z
+    v[0] = x
+    v[1] = y
+    v[2] = z
 
 
 @numba.njit(cache=True)
@@ -71,9 +69,13 @@ def _rot_mul(R, a, phi):
 
 
 @numba.njit(cache=True)
-def fk_state(origins, axes, q, tip, P, A, pe, Rh):
+def fk_state(origins, axes, q, tip, P, A, pe, Rh, n_rot=7):
     """Joint positions ``P`` (7, 3), joint axes ``A`` (7, 3), end point ``pe`` and hand rotation
-    ``Rh`` (3, 3), all in the chain's base (shoulder) frame."""
+    ``Rh`` (3, 3), all in the chain's base (shoulder) frame.
+
+    ``n_rot < 7`` skips the rotations of the last joints: only valid where nothing after them
+    is offset (the wrist as end point: ``P``, ``A`` of the joints up to ``n_rot - 1`` and ``pe``
+    stay right, ``Rh`` does not)."""
     for i in range(3):
         for j in range(3):
             Rh[i, j] = 1.0 if i == j else 0.0
@@ -88,10 +90,11 @@ def fk_state(origins, axes, q, tip, P, A, pe, Rh):
         P[k, 0] = px
         P[k, 1] = py
         P[k, 2] = pz
-        a = axes[k]
-        for i in range(3):
-            A[k, i] = Rh[i, 0] * a[0] + Rh[i, 1] * a[1] + Rh[i, 2] * a[2]
-        _rot_mul(Rh, a, q[k])
+        if k < n_rot:
+            a = axes[k]
+            for i in range(3):
+                A[k, i] = Rh[i, 0] * a[0] + Rh[i, 1] * a[1] + Rh[i, 2] * a[2]
+            _rot_mul(Rh, a, q[k])
     for i in range(3):
         pe[i] = P[6, i] + Rh[i, 0] * tip[0] + Rh[i, 1] * tip[1] + Rh[i, 2] * tip[2]
 
@@ -156,10 +159,12 @@ def ccd(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol
     # with the wrist as end point and no orientation goal, pronation and the wrist joints cannot
     # move it (their axes pass through it): start the sweep at the elbow
     first = 6
+    n_rot = 7
     if not has_orient and tip[0] == 0.0 and tip[1] == 0.0 and tip[2] == 0.0:
         first = 3
+        n_rot = 5
     while True:
-        fk_state(origins, axes, q, tip, P, A, pe, Rh)
+        fk_state(origins, axes, q, tip, P, A, pe, Rh, n_rot)
         e = _dist(goal, pe)
         oe = orientation_error(Rh, Rd) if has_orient else 0.0
         if e <= tol and oe <= ori_tol:
@@ -198,22 +203,31 @@ def ccd(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol
                         + a[2] * (Rh[0, j] * Rd[1, j] - Rh[1, j] * Rd[0, j])
                     )
             kc = k2 - k1
-            if abs(k3) + abs(kc) < 1e-15:  # end point on the axis and no orientation goal
+            r = math.sqrt(kc * kc + k3 * k3)
+            if r < 1e-15:  # end point on the axis and no orientation goal
                 continue
+            # g(phi) = k1 + kc cos phi + k3 sin phi = k1 + r cos(phi - phi*): phi* is always the
+            # maximum (method.md's "+ pi if that is the minimum" never arises in this form)
             phi = math.atan2(k3, kc)
-            # g'' = (k1 - k2) cos phi - k3 sin phi; positive means phi is the minimum
-            if -kc * math.cos(phi) - k3 * math.sin(phi) > 0.0:
-                phi = _wrap(phi + math.pi)
             qn = q[i] + phi
+            clamped = False
             if qn < lower[i]:
                 qn = lower[i]
+                clamped = True
             elif qn > upper[i]:
                 qn = upper[i]
+                clamped = True
             dphi = qn - q[i]
             if dphi == 0.0:
                 continue
             q[i] = qn
-            _rotate(a, dphi, c, c)
+            if clamped:
+                cs = math.cos(dphi)
+                sn = math.sin(dphi)
+            else:
+                cs = kc / r
+                sn = k3 / r
+            _rotate_cs(a, cs, sn, c)
             for m in range(3):
                 pe[m] = P[i, m] + c[m]
             if has_orient:
@@ -221,7 +235,7 @@ def ccd(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol
                     u[0] = Rh[0, j]
                     u[1] = Rh[1, j]
                     u[2] = Rh[2, j]
-                    _rotate(a, dphi, u, u)
+                    _rotate_cs(a, cs, sn, u)
                     Rh[0, j] = u[0]
                     Rh[1, j] = u[1]
                     Rh[2, j] = u[2]
