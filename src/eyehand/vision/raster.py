@@ -65,9 +65,9 @@ def _outcode(x, y, z, near, far, tx, tz, gx, gz):
     return c
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _raster_tri(X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, cull, oid, W, H,
-                ids, izbuf, depth, iz_far, iz_near):
+                ids, depth, iz_far, iz_near):
     """Rasterise one projected triangle.
 
     Coverage from the fixed-point positions ``X, Y`` (integer edge functions, top-left rule);
@@ -133,29 +133,89 @@ def _raster_tri(X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, c
     dv2 = v2 - v0
     den = du1 * dv2 - dv1 * du2
     if abs(den) > 1e-12:
-        A = ((iy1 - iy0) * dv2 - (iy2 - iy0) * dv1) / den
-        B = ((iy2 - iy0) * du1 - (iy1 - iy0) * du2) / den
+        inv_den = 1.0 / den
+        A = ((iy1 - iy0) * dv2 - (iy2 - iy0) * dv1) * inv_den
+        B = ((iy2 - iy0) * du1 - (iy1 - iy0) * du2) * inv_den
     else:
         A = 0.0
         B = 0.0
+    iz_row = iy0 + B * (j0 + 0.5 - v0) + A * (i0 + 0.5 - u0)
+    if i0 == i1 and j0 == j1:
+        # one pixel centre in the box (common for far, small triangles): no loops to mispredict
+        if (r0 | r1 | r2) >= 0 and iz_row * depth[j0, i0] > 1.0 and iz_far <= iz_row <= iz_near:
+            ids[j0, i0] = oid
+            depth[j0, i0] = 1.0 / iz_row
+        return
     for j in range(j0, j1 + 1):
         e0 = r0
         e1 = r1
         e2 = r2
-        iz_row = iy0 + B * (j + 0.5 - v0)
+        iz = iz_row
+        # Branch-free row: small triangles enter and leave the coverage test every row, and a
+        # mispredicted branch per pixel costs more than computing and selecting both outcomes.
+        # "Nearer than the stored depth d" is iz * d > 1 (d = +inf on background passes).
         for i in range(i0, i1 + 1):
-            if (e0 | e1 | e2) >= 0:
-                iz = iz_row + A * (i + 0.5 - u0)
-                if iz > izbuf[j, i] and iz >= iz_far and iz <= iz_near:
-                    izbuf[j, i] = iz
-                    ids[j, i] = oid
-                    depth[j, i] = 1.0 / iz
+            d = depth[j, i]
+            win = ((e0 | e1 | e2) >= 0) & (iz * d > 1.0) & (iz >= iz_far) & (iz <= iz_near)
+            ids[j, i] = oid if win else ids[j, i]
+            depth[j, i] = np.float32(1.0 / iz) if win else d
             e0 += sx0
             e1 += sx1
             e2 += sx2
+            iz += A
         r0 += sy0
         r1 += sy1
         r2 += sy2
+        iz_row += B
+
+
+
+@numba.njit(cache=True)
+def raster_queue(TI, TF, m, ids, depth, iz_far, iz_near):
+    """Rasterise the first ``m`` queued triangles (see :func:`_emit`)."""
+    H, W = ids.shape
+    for t in range(m):
+        _raster_tri(TI[t, 0], TI[t, 1], TI[t, 2], TI[t, 3], TI[t, 4], TI[t, 5],
+                    TF[t, 0], TF[t, 1], TF[t, 2], TF[t, 3], TF[t, 4], TF[t, 5],
+                    TF[t, 6], TF[t, 7], TF[t, 8], False, np.int32(TI[t, 6]), W, H, ids, depth,
+                    iz_far, iz_near)
+
+
+@numba.njit(cache=True, inline="always")
+def _emit(TI, TF, m, X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, cull, oid,
+          W, H):
+    """Queue a projected triangle unless it is a culled back face, degenerate, or covers no
+    pixel centre; returns the new queue length."""
+    area = (X1 - X0) * (Y2 - Y0) - (Y1 - Y0) * (X2 - X0)
+    if area == 0 or (cull and area > 0):
+        return m
+    # the pixel centres in the bounding box, clamped to the image; none -> nothing to draw
+    half = SUB >> 1
+    i0 = max((min(X0, X1, X2) - half + SUB - 1) >> SUB_BITS, 0)
+    i1 = min((max(X0, X1, X2) - half) >> SUB_BITS, W - 1)
+    j0 = max((min(Y0, Y1, Y2) - half + SUB - 1) >> SUB_BITS, 0)
+    j1 = min((max(Y0, Y1, Y2) - half) >> SUB_BITS, H - 1)
+    if i0 > i1 or j0 > j1:
+        return m
+    if m >= TI.shape[0]:
+        return -1
+    TI[m, 0] = X0
+    TI[m, 1] = Y0
+    TI[m, 2] = X1
+    TI[m, 3] = Y1
+    TI[m, 4] = X2
+    TI[m, 5] = Y2
+    TI[m, 6] = oid
+    TF[m, 0] = u0
+    TF[m, 1] = v0
+    TF[m, 2] = iy0
+    TF[m, 3] = u1
+    TF[m, 4] = v1
+    TF[m, 5] = iy1
+    TF[m, 6] = u2
+    TF[m, 7] = v2
+    TF[m, 8] = iy2
+    return m + 1
 
 
 @numba.njit(cache=True, inline="always")
@@ -186,7 +246,8 @@ def _clip_plane(src, n, dst, a, b, c, d):
 
 
 @numba.njit(cache=True)
-def render_kernel(V, F, slots, spheres, poses, world2eye, cam, ids, depth, izbuf, PF, PI, poly):
+def render_kernel(V, F, slots, spheres, poses, world2eye, cam, ids, depth, PF, PI, poly, TI,
+                  TF):
     """Render all objects into ``ids`` (H, W) int32 and ``depth`` (H, W) float32.
 
     Parameters (few, because numba's dispatch cost grows with the argument count)
@@ -196,10 +257,15 @@ def render_kernel(V, F, slots, spheres, poses, world2eye, cam, ids, depth, izbuf
     spheres : (N, 4) float64 bounding-sphere centre (object frame) and radius
     poses : (N, 4, 4) object2world; world2eye : (4, 4)
     cam : (6,) float64 fx, fy, cx, cy, near, far
-    izbuf : (H, W) float64 scratch 1/depth; PF : (Nv, 6) float64 scratch (view xyz, 1/y, u, v);
+    PF : (Nv, 6) float64 scratch (view xyz, 1/y, u, v);
     PI : (Nv, 3) int64 scratch (fixed-point u, v, outcode); poly : (2, 16, 3) float64 scratch
 
-    Returns the number of objects that survived frustum culling.
+    Returns the number of objects that survived frustum culling, or -1 if the triangle queue
+    was too small (the caller grows it and calls again).
+
+    Two phases: transform, cull and clip everything into a queue of screen triangles, then
+    rasterise the queue in one tight loop (which compiles to much faster code than rasterising
+    inside the object loop).
     """
     fx = cam[0]
     fy = cam[1]
@@ -214,7 +280,6 @@ def render_kernel(V, F, slots, spheres, poses, world2eye, cam, ids, depth, izbuf
         for i in range(W):
             ids[j, i] = 0
             depth[j, i] = np.inf
-            izbuf[j, i] = 0.0
     tx = cx / fx
     tz = cy / fy
     gx = tx * GUARD
@@ -225,6 +290,7 @@ def render_kernel(V, F, slots, spheres, poses, world2eye, cam, ids, depth, izbuf
     nz = 1.0 / math.sqrt(1.0 + tz * tz)
     M = np.empty((3, 4))
     drawn = 0
+    m = 0
     for s in range(slots.shape[0]):
         if slots[s, 6]:
             continue
@@ -311,14 +377,18 @@ def render_kernel(V, F, slots, spheres, poses, world2eye, cam, ids, depth, izbuf
                         v1 = cy - fy * poly_b[q, 2] * iy1
                         u2 = cx + fx * poly_b[q + 1, 0] * iy2
                         v2 = cy - fy * poly_b[q + 1, 2] * iy2
-                        _raster_tri(_fix(ua), _fix(va), _fix(u1), _fix(v1), _fix(u2), _fix(v2),
-                                    ua, va, iyq, u1, v1, iy1, u2, v2, iy2,
-                                    cull, oid, W, H, ids, izbuf, depth, iz_far, iz_near)
+                        m = _emit(TI, TF, m, _fix(ua), _fix(va), _fix(u1), _fix(v1), _fix(u2),
+                                  _fix(v2), ua, va, iyq, u1, v1, iy1, u2, v2, iy2, cull,
+                                  oid, W, H)
+                        if m < 0:
+                            return -1
                     continue
-            _raster_tri(PI[a, 0], PI[a, 1], PI[b, 0], PI[b, 1], PI[c, 0], PI[c, 1],
-                        PF[a, 4], PF[a, 5], PF[a, 3], PF[b, 4], PF[b, 5], PF[b, 3],
-                        PF[c, 4], PF[c, 5], PF[c, 3], cull, oid, W, H, ids, izbuf, depth,
-                        iz_far, iz_near)
+            m = _emit(TI, TF, m, PI[a, 0], PI[a, 1], PI[b, 0], PI[b, 1], PI[c, 0], PI[c, 1],
+                      PF[a, 4], PF[a, 5], PF[a, 3], PF[b, 4], PF[b, 5], PF[b, 3],
+                      PF[c, 4], PF[c, 5], PF[c, 3], cull, oid, W, H)
+            if m < 0:
+                return -1
+    raster_queue(TI, TF, m, ids, depth, iz_far, iz_near)
     return drawn
 
 

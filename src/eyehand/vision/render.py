@@ -81,7 +81,6 @@ class BuiltinRenderer:
             raise ValueError(f"camera must be a Camera, got {camera!r}")
         c = self.camera
         self._cam = np.array([c.fx, c.fy, c.cx, c.cy, c.near, c.far])
-        self._izbuf = np.zeros(c.shape, dtype=np.float64)
         self._poly = np.zeros((2, 16, 3))
         self._w2e = np.eye(4)
         self._nv = -1
@@ -98,6 +97,10 @@ class BuiltinRenderer:
             self._PF = np.zeros((n, 6))
             self._PI = np.zeros((n, 3), dtype=np.int64)
             self._nv = n
+        nq = len(pk["faces"]) + 256  # clipped triangles may fan out into several
+        if getattr(self, "_TI", None) is None or len(self._TI) < nq:
+            self._TI = np.zeros((nq, 7), dtype=np.int64)
+            self._TF = np.zeros((nq, 9))
         self._slots = np.ascontiguousarray(np.column_stack([
             pk["v_start"], pk["v_count"], pk["f_start"], pk["f_count"], pk["ids"],
             pk["closed"], np.zeros(len(pk["ids"]))]).astype(np.int64).reshape(-1, 7))
@@ -138,9 +141,15 @@ class BuiltinRenderer:
         if excl != self._excluded:
             self._slots[:, 6] = scene.slot_mask(excl)
             self._excluded = excl
-        self.objects_drawn = self._raster.render_kernel(
-            self._V, self._F, self._slots, self._spheres, scene.poses, self._w2e, self._cam,
-            ids, depth, self._izbuf, self._PF, self._PI, self._poly)
+        while True:
+            n = self._raster.render_kernel(
+                self._V, self._F, self._slots, self._spheres, scene.poses, self._w2e, self._cam,
+                ids, depth, self._PF, self._PI, self._poly, self._TI, self._TF)
+            if n >= 0:
+                break
+            self._TI = np.zeros((2 * len(self._TI), 7), dtype=np.int64)
+            self._TF = np.zeros((len(self._TI), 9))
+        self.objects_drawn = n
         return ids, depth
 
     def close(self) -> None:
