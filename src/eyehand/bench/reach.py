@@ -236,11 +236,12 @@ def machine() -> dict:
                     break
     except OSError:
         pass
+    from importlib import metadata
+
     for mod in ("ikpy", "pybullet"):
         try:
-            m = __import__(mod)
-            info[mod] = getattr(m, "__version__", "installed")
-        except ImportError:
+            info[mod] = metadata.version(mod)
+        except metadata.PackageNotFoundError:
             info[mod] = None
     return info
 
