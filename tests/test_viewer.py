@@ -319,8 +319,9 @@ def test_live_commands_reach_pause_step_and_cap(live):
     s0 = w.steps
     assert live.frame(10.0) == 4  # the cap, however slow the frame was
     assert w.steps == s0 + 4
+    live.commands.put("speed", 1.0)
     live.commands.put("reach", "alice", "glass")
-    for _ in range(20):
+    for _ in range(8):
         live.frame(1 / 30)
     from eyehand.viewer.live import request_state
 
