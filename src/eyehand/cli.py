@@ -47,11 +47,17 @@ def _cmd_bench(args) -> int:
         kwargs["n_targets"] = args.targets
     if args.frames is not None:
         kwargs["n_frames"] = args.frames
+    if getattr(args, "sizes", None):
+        kwargs["sizes"] = tuple(int(x) for x in args.sizes.split(","))
     result = mod.run(**kwargs)
     if args.json:
         print(json.dumps(result, indent=None, sort_keys=True, default=float))
+    elif hasattr(mod, "print_table"):
+        mod.print_table(result)
+    elif hasattr(mod, "format_table"):
+        print(mod.format_table(result))
     else:
-        mod.print_table(result) if hasattr(mod, "print_table") else print(json.dumps(result, indent=2, default=float))
+        print(json.dumps(result, indent=2, default=float))
     return 0
 
 
@@ -92,6 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true")
     s.add_argument("--targets", type=int, default=None, help="reach: number of targets")
     s.add_argument("--frames", type=int, default=None, help="vision: frames per backend")
+    s.add_argument("--sizes", default=None, help="crowd: comma-separated agent counts (default 10,100,1000)")
     s.set_defaults(func=_cmd_bench)
 
     s = sub.add_parser("view", help="live browser viewer (viser)")
