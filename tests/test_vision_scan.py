@@ -215,3 +215,22 @@ def test_box_centres_helper_matches_observations(rng):
     obs = scan(ids, depth, cam, 0.0, min_pixels=1)
     for k, i in enumerate(oid):
         np.testing.assert_allclose(obs[int(i)].p_in_view(), P[k], atol=1e-12)
+
+
+def test_fast_observation_path_equals_the_constructor(rng):
+    """observations_from_boxes builds Observations through slot setters for speed; they must
+    equal (and hash like) ones made by the dataclass constructor from the same numbers."""
+    from eyehand.vision.observation import Observation
+    from eyehand.vision.scan import _FAST_NEW, observations_from_boxes, spherical_of_boxes
+
+    assert _FAST_NEW is not None  # Observation is still a plain slotted dataclass
+    cam = Camera()
+    s = random_view_scene(rng, 10)
+    ids, depth = make_renderer("builtin", cam).render(s, EYE)
+    oid, box, dep = Scanner().boxes(ids, depth)
+    obs = observations_from_boxes(oid, box, dep, cam, 3.0, min_pixels=1)
+    sph = np.empty((len(oid), 3))
+    spherical_of_boxes(box, dep, cam.fx, cam.fy, cam.cx, cam.cy, sph)
+    for k, i in enumerate(oid.tolist()):
+        ref = Observation(i, sph[k, 1], sph[k, 2], sph[k, 0], 3.0, int(box[k, 0]))
+        assert type(obs[i]) is Observation and obs[i] == ref and hash(obs[i]) == hash(ref)

@@ -182,8 +182,43 @@ def observations_from_boxes(oids, box, dep, camera: Camera, time: float,
     sph = np.empty((len(oids), 3))
     spherical_of_boxes(box, dep, camera.fx, camera.fy, camera.cx, camera.cy, sph)
     t = float(time)
+    if _FAST_NEW:
+        new, s0, s1, s2, s3, s4, s5 = _FAST_NEW
+        out = {}
+        for i, s, c in zip(oids.tolist(), sph.tolist(), box[:, 0].tolist()):
+            o = new(Observation)
+            s0(o, i)
+            s1(o, s[1])
+            s2(o, s[2])
+            s3(o, s[0])
+            s4(o, t)
+            s5(o, c)
+            out[i] = o
+        return out
     return {i: Observation(i, s[1], s[2], s[0], t, c)
             for i, s, c in zip(oids.tolist(), sph.tolist(), box[:, 0].tolist())}
+
+
+def _fast_constructor():
+    """Slot setters that build an Observation without the frozen-dataclass ``__init__``.
+
+    The frozen ``__init__`` routes every field through ``object.__setattr__``; with dozens of
+    observations per frame that is a third of the frame time. Used only while Observation is a
+    plain slotted dataclass with exactly these fields and no ``__post_init__`` (checked here, so
+    a future validating ``__post_init__`` switches this off and the normal constructor runs).
+    """
+    names = ("object_id", "azimuth", "elevation", "distance", "time", "pixel_count")
+    try:
+        if getattr(Observation, "__slots__", None) != names or \
+                hasattr(Observation, "__post_init__"):
+            return None
+        setters = tuple(Observation.__dict__[n].__set__ for n in names)
+    except (KeyError, AttributeError):
+        return None
+    return (object.__new__,) + setters
+
+
+_FAST_NEW = _fast_constructor()
 
 
 def _check_min_pixels(min_pixels) -> int:
