@@ -317,3 +317,87 @@ def test_solver_rejects_nan_in_the_fast_path():
         s.solve(np.array([0.1, np.nan, 0.0]))
     with pytest.raises(ValueError, match="P_targets_in_shoulder"):
         s.solve_batch(np.array([[0.1, np.inf, 0.0]]))
+
+
+# --- the CCD step itself -------------------------------------------------------------------------
+@pytest.mark.parametrize("with_orientation", [False, True])
+def test_ccd_step_maximises_the_method_objective(with_orientation):
+    """One CCD update of one joint (the others frozen by equal limits) lands on the maximum of
+    g(phi) = w_p d . R(phi) c + w_o sum_j v_j . R(phi) u_j, found here by brute force."""
+    from eyehand.reach import _kernels as K
+    from eyehand.transforms import rot_axis_angle
+
+    chain = BODY.arm_chain("right")
+    rng = np.random.default_rng(81)
+    w_p, w_o = 1.0, 0.05
+    checked = 0
+    for _ in range(40):
+        q = rng.uniform(np.radians([-20, 0, -60, 20, -60, -40, -20]), np.radians([120, 90, 50, 130, 60, 60, 15]))
+        i = int(rng.integers(0, 7))
+        goal = rng.uniform(-0.4, 0.4, 3) + np.array([0.0, 0.3, 0.0])
+        Rd = rot_axis_angle(rng.normal(size=3), rng.uniform(0, 2.0)) if with_orientation else np.eye(3)
+        lower = q.copy()
+        upper = q.copy()
+        lower[i], upper[i] = -10.0, 10.0  # only joint i may move, without binding limits
+        tip = np.array([0.0, 0.0, -chain.hand_length])  # fingertip: every joint moves the end point
+        T = arm_forward_kinematics(chain, q)
+        a = T[i, :3, :3] @ chain.axes[i]
+        P_i = T[i, :3, :3] @ chain.origins[i] + T[i, :3, 3]
+        pe = T[7, :3, :3] @ tip + T[7, :3, 3]
+        c, d = pe - P_i, goal - P_i
+        Rh = T[7, :3, :3]
+
+        def g(phi):
+            # Rodrigues on whole grids: R(phi) x = x cos + (a x x) sin + a (a . x)(1 - cos)
+            phi = np.atleast_1d(phi)[:, None]
+            cs, sn = np.cos(phi), np.sin(phi)
+
+            def rot(x):
+                return x * cs + np.cross(a, x) * sn + np.outer(1 - cs, a) * (a @ x)
+
+            val = w_p * rot(c) @ d
+            if with_orientation:
+                val += w_o * sum(rot(Rh[:, j]) @ Rd[:, j] for j in range(3))
+            return val
+
+        grid = np.linspace(-np.pi, np.pi, 20001)
+        values = g(grid)
+        best = grid[np.argmax(values)]
+        assert g(0.3)[0] == pytest.approx(w_p * d @ (rot_axis_angle(a, 0.3) @ c)
+                                          + (w_o * np.sum(Rd * (rot_axis_angle(a, 0.3) @ Rh)) if with_orientation else 0.0))
+        q1 = q.copy()
+        K.ccd(chain.origins, chain.axes, lower, upper, tip, q1, goal, with_orientation, Rd, w_p, w_o, 0.0, 0.0, 1)
+        step = np.angle(np.exp(1j * (q1[i] - q[i])))
+        assert np.all(np.delete(q1, i) == np.delete(q, i))
+        assert abs(np.angle(np.exp(1j * (step - best)))) < 1e-3
+        assert g(step)[0] >= values.max() - 1e-9
+        checked += 1
+    assert checked == 40
+
+
+def test_memory_model_with_correction_also_reaches():
+    chain = BODY.arm_chain("right")
+    P, _ = reachable_targets(chain, 300, seed=91)
+    for corrector in ("ccd", "accurate", "dls"):
+        out = ReachSolver(BODY, "right", "memory", corrector).solve_batch(P)
+        assert np.mean(out["status"] == "reached") >= 0.99, corrector
+
+
+def test_world_orientation_goal():
+    q_body = posture(BODY, "standing")
+    q_body[BODY.index("spine_yaw")] = -0.4
+    root2world = transform(rot_z(2.0), (0.5, 0.5, 0.0))
+    frames = forward_kinematics(BODY, q_body, root2world)
+    s2w = shoulder2world(BODY, frames, "right")
+    chain = BODY.arm_chain("right")
+    q_goal = np.radians([60, 20, 10, 70, 30, 20, -5])
+    T = arm_forward_kinematics(chain, q_goal)
+    p_world = s2w[:3, :3] @ T[7, :3, 3] + s2w[:3, 3]
+    R_world = s2w[:3, :3] @ T[7, :3, :3]
+    r = solve_reach(BODY, p_world, corrector="accurate", frame="world", frames2world=frames, orientation=R_world)
+    assert r.reached and r.orientation_error < np.radians(1.0)
+    f2 = forward_kinematics(BODY, r.apply_to(BODY, q_body), root2world)
+    hand = f2[BODY.segments["hand_r"]]
+    assert np.linalg.norm(hand[:3, 3] - p_world) <= 1e-3
+    cos = (np.trace(hand[:3, :3].T @ R_world) - 1) / 2
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))) < 1.0
