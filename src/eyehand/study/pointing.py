@@ -1,0 +1,463 @@
+"""The pointing study: human pointing errors reproduced with the agents' own vision and memory.
+
+One trial is one target presentation (human-data.md "Human pointing errors", method.md section 7):
+
+1. A seated (or standing) agent is cued to look toward a small sphere (default 2 cm) placed at a
+   random frontal position, R 30-65 cm from its right shoulder (the experimenter's fixation cue:
+   this sets the line of sight only; nothing of the reach uses the true position). From then on
+   the gaze follows the agent's own percept (``agent.look_at``), at the active attention rate.
+2. **Visual reach**: with the target in view, the agent takes an inspection look (its
+   high-acuity eye, :meth:`~eyehand.world.Agent.inspect`), estimates the sphere's centre from the
+   visible surface (centroid of the cap pushed back along the ray by 2/3 of the radius it knows
+   the ball by) and reaches with the visual model (Eq. 2) and CCD, fingertip end point.
+3. The target is **removed** (the LED goes off; the agent's memory keeps its belief). The world
+   runs on; at each delay (default 0.5, 5 and 8 s after the removal) the agent makes ``repeats``
+   **memory reaches**: each draws its aim from the agent's memory
+   (``memory.sample_position``: the remembered position and its uncertainty, which grows with the
+   time since seen and is elongated along the line of sight) and points with the memory model
+   (Eq. 1), no corrector, fingertip end point.
+
+The true target position is used only to score (errors in the right shoulder frame). ``repeats``
+draws from one memory trace stand for repeated presentations of the same target: the percept of a
+fixed target from a fixed seat is deterministic, so the memory draw is the only source of
+trial-to-trial variability.
+
+Measures (:func:`aggregate`): distance and direction errors (from the shoulder), slope of reached
+vs target distance, the scatter of repeated end points along the eye->target line vs across it
+(pooled over targets, each end point taken from its own target's mean), its growth with delay,
+and the visual reach's error (to the perceived target, and to the true one).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+NAME = "pointing"
+DEFAULT_TRIALS = 50
+DEFAULTS = {
+    "postures": ("seated", "standing"),
+    "delays_s": (0.5, 5.0, 8.0),
+    "repeats": 8,
+    "distance_range_m": (0.30, 0.65),
+    "azimuth_range_deg": (-30.0, 60.0),
+    "elevation_range_deg": (-40.0, 30.0),
+    "target_radius_m": 0.01,
+    "eye_pixels": 256,
+    "fixation_s": 0.8,
+    "dt": 1.0 / 60.0,
+}
+_TARGET_STREAM = 0x504F494E  # "POIN": the target draw's own seed stream, apart from the world's
+
+# Human (or method.md) values that the figures are set beside in the report.
+HUMAN = {
+    "distance_error_cm": "about 14.3 cm (method.md: memory model, fingertip, R 30-65 cm, az +-90, el +-45); "
+                         "Soechting & Flanders 1989: up to about 15 cm",
+    "direction_error_deg": "about 3.5 deg (method.md, fingertip); humans: much smaller than distance errors; criterion < 5 deg",
+    "slope": "< 1: overshoot near, undershoot far (Heath et al. 2007)",
+    "elongation": "> 1: elongated along the line of sight (McIntyre et al. 1997/1998, ratio about 2-3)",
+    "scatter_growth": "grows with delay 0.5 -> 5 -> 8 s (McIntyre et al. 1997/1998)",
+    "visual_error_mm": "<= 1 mm: visual model + correction, at the solver tolerance (method.md target 2)",
+}
+
+
+def make_specs(n_trials: int, options: dict) -> list:
+    """One spec per (posture, seed); seeds 0..n-1 are shared by the postures (paired targets)."""
+    from .runner import TrialSpec
+
+    opts = dict(DEFAULTS)
+    opts.update({k: v for k, v in options.items() if k in DEFAULTS})
+    specs = []
+    for posture in opts["postures"]:
+        for seed in range(n_trials):
+            params = {k: v for k, v in opts.items() if k != "postures"}
+            params["posture"] = posture
+            specs.append(TrialSpec(study=NAME, trial_id=len(specs), seed=seed, params=params))
+    return specs
+
+
+def _draw_target(seed: int, p: dict) -> tuple[float, float, float]:
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), _TARGET_STREAM]))
+    R = float(rng.uniform(*p["distance_range_m"]))
+    chi = float(np.radians(rng.uniform(*p["azimuth_range_deg"])))
+    psi = float(np.radians(rng.uniform(*p["elevation_range_deg"])))
+    return R, chi, psi
+
+
+def _direction_error_deg(P: np.ndarray, E: np.ndarray) -> np.ndarray:
+    cos = np.sum(P * E, axis=-1) / (np.linalg.norm(P, axis=-1) * np.linalg.norm(E, axis=-1))
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def _row(spec, kind, delay, age, repeat, p_target_in_sh, p_aim_in_sh, p_end_in_sh, los_in_sh, **extra) -> dict:
+    R_t = float(np.linalg.norm(p_target_in_sh))
+    R_e = float(np.linalg.norm(p_end_in_sh))
+    row = {
+        "trial_id": spec.trial_id, "seed": spec.seed, "posture": spec.params["posture"], "kind": kind,
+        "delay_s": delay, "memory_age_s": age, "repeat": repeat,
+        "target_R_cm": 100.0 * R_t,
+        "target_azimuth_deg": float(np.degrees(np.arctan2(p_target_in_sh[0], p_target_in_sh[1]))),
+        "target_elevation_deg": float(np.degrees(np.arctan2(p_target_in_sh[2], np.hypot(*p_target_in_sh[:2])))),
+        "target_x_m": float(p_target_in_sh[0]), "target_y_m": float(p_target_in_sh[1]), "target_z_m": float(p_target_in_sh[2]),
+        "aim_x_m": float(p_aim_in_sh[0]), "aim_y_m": float(p_aim_in_sh[1]), "aim_z_m": float(p_aim_in_sh[2]),
+        "end_x_m": float(p_end_in_sh[0]), "end_y_m": float(p_end_in_sh[1]), "end_z_m": float(p_end_in_sh[2]),
+        "los_x": float(los_in_sh[0]), "los_y": float(los_in_sh[1]), "los_z": float(los_in_sh[2]),
+        "eye_distance_m": float("nan"),
+        "reached_R_cm": 100.0 * R_e,
+        "distance_error_cm": 100.0 * (R_e - R_t),
+        "direction_error_deg": float(_direction_error_deg(p_target_in_sh, p_end_in_sh)),
+        "error_3d_cm": 100.0 * float(np.linalg.norm(p_end_in_sh - p_target_in_sh)),
+        "solver_error_mm": float("nan"), "belief_error_mm": float("nan"),
+    }
+    row.update(extra)
+    return row
+
+
+def run_trial(spec) -> list[dict]:
+    """One target presentation: a visual reach, then ``repeats`` memory reaches per delay.
+
+    Returns tidy rows (one per reach). Pure function of ``spec`` (seeded world and draws).
+    """
+    from ..body import shoulder2world
+    from ..reach import ReachSolver
+    from ..sensorimotor import SensorimotorParams
+    from ..transforms import apply, cartesian_from_spherical, invert, spherical_from_cartesian
+    from ..vision import Camera
+    from ..world import World
+
+    p = spec.params
+    fingertip = SensorimotorParams(end_point="fingertip")
+    px = int(p["eye_pixels"])
+    world = World(seed=spec.seed, dt=float(p["dt"]), record=False, camera=Camera(width=px, height=px))
+    agent = world.add_agent("subject", posture_name=p["posture"], attention="active")
+    sh2w = shoulder2world(agent.model, agent.frames2world, "right")
+    R, chi, psi = _draw_target(spec.seed, p)
+    p_target_in_sh = cartesian_from_spherical(np.array([R, chi, psi]))
+    p_target_in_world = apply(sh2w, p_target_in_sh)
+
+    # the fixation cue: the line of sight toward the target (chest frame = shoulder axes)
+    d_in_chest = sh2w[:3, :3].T @ (p_target_in_world - agent.eye2world[:3, 3])
+    _, az, el = spherical_from_cartesian(d_in_chest)
+    agent.set_gaze_now(az, el)
+    world._update_body_poses()
+    radius = float(p["target_radius_m"])
+    oid = world.add_object("target", "sphere", position=p_target_in_world, radius=radius)
+    world.run(0.1)
+    if agent.memory.believed(oid) is None:
+        raise RuntimeError(f"the agent did not see the target at R={100 * R:.1f} cm, "
+                           f"azimuth={np.degrees(chi):.1f}, elevation={np.degrees(psi):.1f} deg")
+    agent.look_at("target")  # from here the gaze follows the agent's own percept
+    world.run(float(p["fixation_s"]))
+
+    rows = []
+    # -- visual reach: target in view, inspection look, visual model + CCD
+    t = world.time
+    P_surface, _ = agent.inspect(oid, t)
+    if P_surface is None:
+        raise RuntimeError(f"the inspection look did not see the target (seed {spec.seed})")
+    eye = agent.eye2world[:3, 3]
+    c = P_surface.mean(axis=0)
+    ray = (c - eye) / np.linalg.norm(c - eye)
+    p_seen_in_world = c + (2.0 / 3.0) * radius * ray  # centroid of a seen cap lies 2r/3 in front of the centre
+    sh2w = shoulder2world(agent.model, agent.frames2world, "right")
+    w2sh = invert(sh2w)
+    eye_distance = float(np.linalg.norm(p_target_in_world - eye))
+    los_in_sh = sh2w[:3, :3].T @ ((p_target_in_world - eye) / eye_distance)
+    visual = ReachSolver(agent.model, "right", "visual", "ccd", fingertip)
+    p_aim_in_sh = apply(w2sh, p_seen_in_world)
+    res = visual.solve(p_aim_in_sh)
+    rows.append(_row(spec, "visual", 0.0, 0.0, 0, p_target_in_sh, p_aim_in_sh, res.p_end_in_shoulder, los_in_sh,
+                     solver_error_mm=1000.0 * res.position_error,
+                     belief_error_mm=1000.0 * float(np.linalg.norm(p_seen_in_world - p_target_in_world)),
+                     eye_distance_m=eye_distance,
+                     status=res.status))
+
+    # -- the target goes off; memory reaches after each delay
+    world.remove_object("target")
+    agent.attention = "passive"
+    t_hide = world.time
+    memory = ReachSolver(agent.model, "right", "memory", None, fingertip)
+    for delay in sorted(float(d) for d in p["delays_s"]):
+        world.run(max(t_hide + delay - world.time, 0.0))
+        t = world.time
+        b = agent.memory.believed(oid)
+        if b is None:
+            raise RuntimeError(f"the agent forgot the target before the {delay} s reach (seed {spec.seed})")
+        P_view = agent.memory.sample_position(oid, agent.rng, t, size=int(p["repeats"]))
+        P_aim_in_world = apply(agent.eye2world, P_view)
+        sh2w = shoulder2world(agent.model, agent.frames2world, "right")
+        w2sh = invert(sh2w)
+        P_aim_in_sh = apply(w2sh, P_aim_in_world)
+        out = memory.solve_batch(P_aim_in_sh)
+        belief_err = 1000.0 * float(np.linalg.norm(apply(agent.eye2world, b.p_in_view) - p_target_in_world))
+        age = float(agent.memory.age(oid, t))
+        for k in range(P_view.shape[0]):
+            rows.append(_row(spec, "memory", delay, age, k, apply(w2sh, p_target_in_world), P_aim_in_sh[k],
+                             out["p_end_in_shoulder"][k],
+                             los_in_sh, belief_error_mm=belief_err, eye_distance_m=eye_distance,
+                             status=str(out["status"][k])))
+    return rows
+
+
+# ---------------------------------------------------------------------------------------------
+def _pooled_scatter(groups) -> dict:
+    """Scatter of repeated end points about each target's own mean, along its line of sight vs across.
+
+    ``groups`` is a list of (E (k, 3), u (3,)). Returns SDs in cm and their ratio (pooled variances
+    with k - 1 degrees of freedom per group).
+    """
+    ss_along = ss_perp = 0.0
+    dof = 0
+    for E, u in groups:
+        if E.shape[0] < 2:
+            continue
+        D = E - E.mean(axis=0)
+        a = D @ u
+        ss_along += float(np.sum(a * a))
+        ss_perp += float(np.sum(D * D) - np.sum(a * a))
+        dof += E.shape[0] - 1
+    if dof == 0:
+        return {"sd_along_cm": float("nan"), "sd_across_cm": float("nan"), "sd_total_cm": float("nan"),
+                "elongation": float("nan")}
+    var_along = ss_along / dof
+    var_across = ss_perp / (2 * dof)  # two perpendicular axes
+    return {
+        "sd_along_cm": 100.0 * float(np.sqrt(var_along)),
+        "sd_across_cm": 100.0 * float(np.sqrt(var_across)),
+        "sd_total_cm": 100.0 * float(np.sqrt(var_along + 2 * var_across)),
+        "elongation": float(np.sqrt(var_along / var_across)) if var_across > 0 else float("inf"),
+    }
+
+
+def _fit(x, y) -> tuple[float, float]:
+    slope, intercept = np.polyfit(np.asarray(x, float), np.asarray(y, float), 1)
+    return float(slope), float(intercept)
+
+
+def aggregate(rows: list[dict]) -> dict:
+    """Study figures from the tidy rows (sorted by trial id, then reach): per posture and delay."""
+    out = {}
+    postures = sorted({r["posture"] for r in rows})
+    for posture in postures:
+        R = [r for r in rows if r["posture"] == posture]
+        mem = [r for r in R if r["kind"] == "memory"]
+        vis = [r for r in R if r["kind"] == "visual"]
+        res = {"n_targets": len({r["trial_id"] for r in R}), "memory": {}, "visual": {}}
+        for delay in sorted({r["delay_s"] for r in mem}):
+            M = [r for r in mem if r["delay_s"] == delay]
+            P = np.array([[r["target_x_m"], r["target_y_m"], r["target_z_m"]] for r in M])
+            E = np.array([[r["end_x_m"], r["end_y_m"], r["end_z_m"]] for r in M])
+            Rt = np.linalg.norm(P, axis=1)
+            Re = np.linalg.norm(E, axis=1)
+            dist = np.abs(Re - Rt)
+            direc = _direction_error_deg(P, E)
+            slope, intercept = _fit(Rt, Re)
+            A = np.array([[r["aim_x_m"], r["aim_y_m"], r["aim_z_m"]] for r in M])
+            groups, aim_groups = [], []
+            for tid in sorted({r["trial_id"] for r in M}):
+                idx = [i for i, r in enumerate(M) if r["trial_id"] == tid]
+                u = np.array([M[idx[0]]["los_x"], M[idx[0]]["los_y"], M[idx[0]]["los_z"]])
+                groups.append((E[idx], u / np.linalg.norm(u)))
+                aim_groups.append((A[idx], u / np.linalg.norm(u)))
+            near = Rt < 0.40
+            far = Rt > 0.55
+            d = {
+                "n_reaches": len(M),
+                "mean_memory_age_s": float(np.mean([r["memory_age_s"] for r in M])),
+                "mean_distance_error_cm": 100.0 * float(dist.mean()),
+                "mean_signed_distance_error_cm": 100.0 * float((Re - Rt).mean()),
+                "mean_direction_error_deg": float(direc.mean()),
+                "mean_3d_error_cm": 100.0 * float(np.linalg.norm(E - P, axis=1).mean()),
+                # direction error expressed as a length at the target's distance
+                "direction_error_times_distance_cm": 100.0 * float(np.mean(np.radians(direc) * Rt)),
+                "slope_reached_vs_target_distance": slope,
+                "intercept_cm": 100.0 * intercept,
+                "near_signed_distance_error_cm": 100.0 * float((Re - Rt)[near].mean()) if near.any() else float("nan"),
+                "far_signed_distance_error_cm": 100.0 * float((Re - Rt)[far].mean()) if far.any() else float("nan"),
+                "mean_belief_error_mm": float(np.mean([r["belief_error_mm"] for r in M])),
+            }
+            # where the bias changes sign (reached = target), cm; beyond the workspace if > its far end
+            d["crossover_distance_cm"] = 100.0 * intercept / (1.0 - slope) if slope < 1.0 else float("nan")
+            d.update(_pooled_scatter(groups))
+            # the same measure on the aims drawn from memory, before the arm model
+            d["aim_elongation"] = _pooled_scatter(aim_groups)["elongation"]
+            d["aim_sd_total_cm"] = _pooled_scatter(aim_groups)["sd_total_cm"]
+            res["memory"][f"{delay:g}"] = d
+        if vis:
+            se = np.array([r["solver_error_mm"] for r in vis])
+            te = np.array([10.0 * r["error_3d_cm"] for r in vis])
+            pe = np.array([r["belief_error_mm"] for r in vis])
+            res["visual"] = {
+                "n_reaches": len(vis),
+                "reached_share": float(np.mean([r["status"] == "reached" for r in vis])),
+                "mean_solver_error_mm": float(se.mean()), "max_solver_error_mm": float(se.max()),
+                "mean_perception_error_mm": float(pe.mean()),
+                "mean_error_to_true_target_mm": float(te.mean()), "max_error_to_true_target_mm": float(te.max()),
+            }
+        out[posture] = res
+    return out
+
+
+def checks(summary: dict) -> list[tuple[str, bool, str]]:
+    """The human patterns, each as (what, holds, figures) for the report."""
+    out = []
+    for posture, res in summary.items():
+        mem = res["memory"]
+        delays = sorted(mem, key=float)
+        for key in delays:
+            d = mem[key]
+            out.append((f"{posture}, {key} s: distance error > direction error x distance",
+                        d["mean_distance_error_cm"] > d["direction_error_times_distance_cm"],
+                        f"{d['mean_distance_error_cm']:.1f} cm vs {d['direction_error_times_distance_cm']:.1f} cm"))
+            out.append((f"{posture}, {key} s: direction error < 5 deg", d["mean_direction_error_deg"] < 5.0,
+                        f"{d['mean_direction_error_deg']:.2f} deg"))
+            out.append((f"{posture}, {key} s: slope of reached vs target distance < 1",
+                        d["slope_reached_vs_target_distance"] < 1.0, f"{d['slope_reached_vs_target_distance']:.2f}"))
+            out.append((f"{posture}, {key} s: scatter elongated along the line of sight", d["elongation"] > 1.0,
+                        f"ratio {d['elongation']:.2f}"))
+        if len(delays) >= 2:
+            a, b = mem[delays[0]], mem[delays[-1]]
+            out.append((f"{posture}: scatter grows from {delays[0]} s to {delays[-1]} s", b["sd_total_cm"] > a["sd_total_cm"],
+                        f"{a['sd_total_cm']:.2f} -> {b['sd_total_cm']:.2f} cm"))
+        if res["visual"]:
+            v = res["visual"]
+            out.append((f"{posture}: visual + CCD at the tolerance (1 mm)", v["max_solver_error_mm"] <= 1.0,
+                        f"max {v['max_solver_error_mm']:.3f} mm to the perceived target"))
+    return out
+
+
+def report(summary: dict) -> str:
+    lines = ["## Figures beside the human values", ""]
+    for posture, res in summary.items():
+        lines += [f"### {posture} ({res['n_targets']} targets)", "",
+                  "| measure | " + " | ".join(f"{k} s" for k in sorted(res["memory"], key=float)) + " | human / reference |",
+                  "|---|" + "---|" * len(res["memory"]) + "---|"]
+        cols = [res["memory"][k] for k in sorted(res["memory"], key=float)]
+
+        def line(label, key, fmt, human):
+            vals = [format(c[key], fmt) if np.isfinite(c[key]) else "n/a" for c in cols]
+            lines.append(f"| {label} | " + " | ".join(vals) + f" | {human} |")
+
+        line("mean distance error (cm)", "mean_distance_error_cm", ".1f", HUMAN["distance_error_cm"])
+        line("mean direction error (deg)", "mean_direction_error_deg", ".2f", HUMAN["direction_error_deg"])
+        line("direction error x distance (cm)", "direction_error_times_distance_cm", ".1f",
+             "smaller than the distance error")
+        line("mean 3D error (cm)", "mean_3d_error_cm", ".1f", "14.8 cm (method.md, memory fingertip)")
+        line("slope reached vs target distance", "slope_reached_vs_target_distance", ".2f", HUMAN["slope"])
+        line("signed distance error, near R < 40 cm (cm)", "near_signed_distance_error_cm", "+.1f", "overshoot (> 0)")
+        line("signed distance error, far R > 55 cm (cm)", "far_signed_distance_error_cm", "+.1f", "undershoot (< 0)")
+        line("distance where the bias changes sign (cm)", "crossover_distance_cm", ".0f",
+             "inside the workspace (Heath et al. 2007: near targets overshot, far ones undershot)")
+        line("scatter SD along line of sight (cm)", "sd_along_cm", ".2f", "")
+        line("scatter SD across, per axis (cm)", "sd_across_cm", ".2f", "")
+        line("elongation (along / across)", "elongation", ".2f", HUMAN["elongation"])
+        line("elongation of the aims drawn from memory", "aim_elongation", ".2f",
+             "memory model: 2.5 (PositionUncertainty.lateral_ratio)")
+        line("total scatter SD (cm)", "sd_total_cm", ".2f", HUMAN["scatter_growth"])
+        line("total scatter SD of the aims (cm)", "aim_sd_total_cm", ".2f", "")
+        line("memory age at the reach (s)", "mean_memory_age_s", ".2f", "")
+        line("remembered position error (mm)", "mean_belief_error_mm", ".1f", "")
+        lines.append("")
+        if res["visual"]:
+            v = res["visual"]
+            lines += [f"Visual reaches (target in view, visual model + CCD, fingertip): {v['n_reaches']}, "
+                      f"reached {100 * v['reached_share']:.0f}%; error to the perceived target mean "
+                      f"{v['mean_solver_error_mm']:.3f} mm, max {v['max_solver_error_mm']:.3f} mm "
+                      f"({HUMAN['visual_error_mm']}); to the true centre mean {v['mean_error_to_true_target_mm']:.2f} mm, "
+                      f"max {v['max_error_to_true_target_mm']:.2f} mm (perception: "
+                      f"{v['mean_perception_error_mm']:.2f} mm).", ""]
+    lines += ["## Checks", "", "| pattern | holds | figures |", "|---|---|---|"]
+    for what, ok, fig in checks(summary):
+        lines.append(f"| {what} | {'yes' if ok else '**no**'} | {fig} |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def plots(rows: list[dict], summary: dict, folder, save) -> list[str]:
+    """Write the study's PNGs with ``save(fig, path)``; returns the file names."""
+    import matplotlib.pyplot as plt
+
+    names = []
+    mem = [r for r in rows if r["kind"] == "memory"]
+    delays = sorted({r["delay_s"] for r in mem})
+    colors = dict(zip(delays, ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e")))
+    for posture in sorted({r["posture"] for r in rows}):
+        M = [r for r in mem if r["posture"] == posture]
+        # 1. reached vs target distance
+        fig, ax = plt.subplots(figsize=(5.5, 5))
+        for d in delays:
+            D = [r for r in M if r["delay_s"] == d]
+            x = np.array([r["target_R_cm"] for r in D])
+            y = np.array([r["reached_R_cm"] for r in D])
+            ax.scatter(x, y, s=5, alpha=0.35, color=colors.get(d, "k"))
+            s, i = _fit(x, y)
+            xx = np.array([x.min(), x.max()])
+            ax.plot(xx, s * xx + i, color=colors.get(d, "k"), lw=2, label=f"{d:g} s: slope {s:.2f}")
+        lim = [25, 75]
+        ax.plot(lim, lim, "k--", lw=1, label="reached = target")
+        ax.set_xlabel("target distance from the shoulder (cm)")
+        ax.set_ylabel("reached distance (cm)")
+        ax.set_title(f"{posture}: overshoot near, undershoot far (Heath 2007)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        names.append(save(fig, folder / f"pointing_{posture}_distance.png"))
+        plt.close(fig)
+
+        # 2. scatter along / across the line of sight vs delay
+        res = summary[posture]["memory"]
+        ks = sorted(res, key=float)
+        fig, ax = plt.subplots(figsize=(5.5, 4))
+        x = [float(k) for k in ks]
+        ax.plot(x, [res[k]["sd_along_cm"] for k in ks], "o-", label="along the line of sight")
+        ax.plot(x, [res[k]["sd_across_cm"] for k in ks], "s-", label="across (per axis)")
+        for k in ks:
+            ax.annotate(f"x{res[k]['elongation']:.1f}", (float(k), res[k]["sd_along_cm"]), textcoords="offset points",
+                        xytext=(4, 6), fontsize=8)
+        ax.set_xlabel("memory delay (s)")
+        ax.set_ylabel("end-point scatter SD (cm)")
+        ax.set_title(f"{posture}: scatter elongated along the line of sight,\ngrowing with delay (McIntyre 1997/98)")
+        ax.legend(fontsize=8)
+        ax.set_ylim(bottom=0)
+        fig.tight_layout()
+        names.append(save(fig, folder / f"pointing_{posture}_scatter.png"))
+        plt.close(fig)
+
+        # 3. distance vs direction errors
+        fig, axs = plt.subplots(1, 2, figsize=(9, 3.8))
+        for d in delays:
+            D = [r for r in M if r["delay_s"] == d]
+            axs[0].hist([abs(r["distance_error_cm"]) for r in D], bins=30, histtype="step", color=colors.get(d, "k"),
+                        label=f"{d:g} s")
+            axs[1].hist([r["direction_error_deg"] for r in D], bins=30, histtype="step", color=colors.get(d, "k"),
+                        label=f"{d:g} s")
+        axs[0].set_xlabel("|distance error| (cm)")
+        axs[1].set_xlabel("direction error (deg)")
+        axs[1].axvline(5.0, color="k", ls="--", lw=1)
+        for a in axs:
+            a.set_ylabel("reaches")
+            a.legend(fontsize=8)
+        fig.suptitle(f"{posture}: large distance errors, small direction errors (Soechting & Flanders 1989)")
+        fig.tight_layout()
+        names.append(save(fig, folder / f"pointing_{posture}_errors.png"))
+        plt.close(fig)
+
+        # 4. end points of a few targets, seen from above and from the side, with the lines of sight
+        tids = sorted({r["trial_id"] for r in M})[:6]
+        fig, axs = plt.subplots(1, 2, figsize=(10, 4.5))
+        for j, (a, b, name) in enumerate(((0, 1, "top view (x, y)"), (1, 2, "side view (y, z)"))):
+            ax = axs[j]
+            for tid in tids:
+                D = [r for r in M if r["trial_id"] == tid and r["delay_s"] == delays[-1]]
+                P = np.array([D[0]["target_x_m"], D[0]["target_y_m"], D[0]["target_z_m"]]) * 100
+                u = np.array([D[0]["los_x"], D[0]["los_y"], D[0]["los_z"]])
+                E = np.array([[r["end_x_m"], r["end_y_m"], r["end_z_m"]] for r in D]) * 100
+                ax.plot([P[a] - 25 * u[a], P[a] + 10 * u[a]], [P[b] - 25 * u[b], P[b] + 10 * u[b]], color="0.7", lw=1)
+                ax.scatter(E[:, a], E[:, b], s=8)
+                ax.plot(P[a], P[b], "k+", ms=9)
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.set_xlabel("xyz"[a] + " in the shoulder frame (cm)")
+            ax.set_ylabel("xyz"[b] + " (cm)")
+            ax.set_title(name, fontsize=9)
+        fig.suptitle(f"{posture}: end points at {delays[-1]:g} s (+ target, grey: line of sight from the eye)")
+        fig.tight_layout()
+        names.append(save(fig, folder / f"pointing_{posture}_endpoints.png"))
+        plt.close(fig)
+    return names

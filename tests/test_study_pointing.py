@@ -1,0 +1,101 @@
+"""The pointing study reproduces the human findings (human-data.md, method.md section 7) with the
+agent's own vision and memory, on a seeded moderate set of targets; and its numbers agree with
+independent paths (the sensorimotor model evaluated directly, the memory's uncertainty model)."""
+import numpy as np
+import pytest
+
+from eyehand.memory import PositionUncertainty
+from eyehand.sensorimotor import model_end_point
+from eyehand.study import run_study
+
+N_TARGETS = 24
+
+
+@pytest.fixture(scope="module")
+def study():
+    return run_study("pointing", trials=N_TARGETS, options={"postures": ("seated",)}, executor="local", workers=2)
+
+
+@pytest.fixture(scope="module")
+def memory_rows(study):
+    return [r for r in study.rows if r["kind"] == "memory"]
+
+
+def test_all_trials_ran(study):
+    s = study.summary
+    assert s["failed_trials"] == [] and s["n_succeeded"] == N_TARGETS
+    assert s["results"]["seated"]["n_targets"] == N_TARGETS
+
+
+@pytest.mark.parametrize("delay", ["0.5", "5", "8"])
+def test_distance_errors_dominate_direction_errors(study, delay):
+    # human-data.md validation 1 (fingertip): distance error > direction error x distance, direction < 5 deg
+    d = study.summary["results"]["seated"]["memory"][delay]
+    assert d["mean_distance_error_cm"] > d["direction_error_times_distance_cm"]
+    assert d["mean_direction_error_deg"] < 5.0
+    # Soechting & Flanders: distance errors of the order of 15 cm, not millimetres
+    assert 5.0 < d["mean_distance_error_cm"] < 25.0
+
+
+@pytest.mark.parametrize("delay", ["0.5", "5", "8"])
+def test_distance_compressed_slope_below_one(study, delay):
+    # validation 3 / Heath et al.: the bias falls with distance (overshoot near more than far)
+    d = study.summary["results"]["seated"]["memory"][delay]
+    assert d["slope_reached_vs_target_distance"] < 1.0
+    assert d["near_signed_distance_error_cm"] > 0.0
+    assert d["near_signed_distance_error_cm"] > d["far_signed_distance_error_cm"]
+
+
+@pytest.mark.parametrize("delay", ["0.5", "5", "8"])
+def test_scatter_elongated_along_the_line_of_sight(study, delay):
+    d = study.summary["results"]["seated"]["memory"][delay]
+    assert d["elongation"] > 1.0
+    assert d["aim_elongation"] > d["elongation"]  # the arm model's distance compression shortens the long axis
+
+
+def test_scatter_grows_with_delay(study):
+    m = study.summary["results"]["seated"]["memory"]
+    assert m["8"]["sd_total_cm"] > m["5"]["sd_total_cm"] > m["0.5"]["sd_total_cm"]
+    assert m["8"]["aim_sd_total_cm"] > m["0.5"]["aim_sd_total_cm"]
+
+
+def test_visual_reach_with_correction_at_the_tolerance(study):
+    v = study.summary["results"]["seated"]["visual"]
+    assert v["reached_share"] == 1.0
+    assert v["max_solver_error_mm"] <= 1.0
+    # and the agent's inspection look put the target within a few mm of the truth
+    assert v["max_error_to_true_target_mm"] < 3.0
+
+
+def test_end_points_equal_the_memory_model_evaluated_directly(study, memory_rows, body):
+    # independent path: eyehand.sensorimotor.model_end_point at the aims the agent drew from memory
+    chain = body.arm_chain("right")
+    A = np.array([[r["aim_x_m"], r["aim_y_m"], r["aim_z_m"]] for r in memory_rows])
+    E = np.array([[r["end_x_m"], r["end_y_m"], r["end_z_m"]] for r in memory_rows])
+    E_direct = model_end_point(A, "memory", "right", chain.upper_arm_length, chain.forearm_length,
+                               hand=float(np.linalg.norm(chain.fingertip_in_hand)))
+    inside = np.array([r["status"] == "open_loop" for r in memory_rows])
+    assert inside.all()
+    np.testing.assert_allclose(E, E_direct, atol=1e-6)
+
+
+def test_aims_come_from_memory_with_its_uncertainty(memory_rows):
+    # the aims scatter about the remembered position with the memory model's sigma along the line
+    # of sight at the memory's age (an independent evaluation of PositionUncertainty)
+    unc = PositionUncertainty()
+    for delay in (0.5, 8.0):
+        M = [r for r in memory_rows if r["delay_s"] == delay]
+        ss, dof, expect = 0.0, 0, []
+        for tid in sorted({r["trial_id"] for r in M}):
+            T = [r for r in M if r["trial_id"] == tid]
+            A = np.array([[r["aim_x_m"], r["aim_y_m"], r["aim_z_m"]] for r in T])
+            u = np.array([T[0]["los_x"], T[0]["los_y"], T[0]["los_z"]])
+            a = (A - A.mean(axis=0)) @ (u / np.linalg.norm(u))
+            ss += float(a @ a)
+            dof += len(T) - 1
+            sd, _ = unc.sigmas(T[0]["memory_age_s"], T[0]["eye_distance_m"])
+            expect.append(float(sd) ** 2)
+        ratio = np.sqrt(ss / dof) / np.sqrt(np.mean(expect))
+        assert 0.85 < ratio < 1.15, (delay, ratio)
+    # the agent aims at its own (imperfect) percept, never at the truth
+    assert all(r["belief_error_mm"] > 0.0 for r in memory_rows)
