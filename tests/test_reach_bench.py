@@ -20,7 +20,8 @@ def test_targets_are_reachable_in_front_and_seeded():
 
 def test_arm_urdf_matches_the_chain_in_pybullet():
     pb = pytest.importorskip("pybullet")
-    import tempfile, os
+    import os
+    import tempfile
 
     chain = build_humanoid(1.75).arm_chain("right")
     with tempfile.TemporaryDirectory() as tmp:

@@ -126,15 +126,6 @@ def any_at_limit(q, lower, upper):
     return False
 
 
-@numba.njit(cache=True)
-def _wrap(a):
-    while a > math.pi:
-        a -= 2.0 * math.pi
-    while a <= -math.pi:
-        a += 2.0 * math.pi
-    return a
-
-
 # --- cyclic coordinate descent -------------------------------------------------------------------
 @numba.njit(cache=True)
 def ccd(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol, ori_tol, max_iter):

@@ -238,8 +238,9 @@ class ReachSolver:
         p_target_in_shoulder : (3,) array_like
             Target, m, in this arm's shoulder frame.
         q_start : (7,) or (n_dof,) array_like, optional
-            Current posture (arm joints, or the whole body vector): the corrector starts there
-            instead of at the model posture (clamped into the limits first).
+            Current posture (arm joints, or the whole body vector): CCD and DLS start there
+            instead of at the model posture (clamped into the limits first); the accurate solver
+            keeps the model's swivel and takes only pronation and the wrist from it.
         orientation : (3, 3) array_like, optional
             Goal hand axes in the shoulder frame (columns: the hand frame's x, y, z).
         """
@@ -356,7 +357,8 @@ def solve_reach(
     frames2world : (n_frames, 4, 4) array_like, optional
         The body's current frames (``eyehand.body.forward_kinematics``); gives ``shoulder2world``.
     q_start : (7,) or (n_dof,) array_like, optional
-        Current posture: the corrector starts there instead of at the model posture.
+        Current posture: CCD and DLS start there instead of at the model posture (the accurate
+        solver takes only pronation and the wrist from it).
     orientation : (3, 3) array_like, optional
         Goal hand axes, in the same frame as ``p_target``.
     tol : float
