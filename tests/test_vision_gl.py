@@ -101,9 +101,25 @@ def test_gl_error_names_the_package(monkeypatch):
     def boom(*a, **k):
         raise Exception("libEGL.so.1: cannot open shared object file")
 
+    from eyehand.vision import gl
+
     monkeypatch.setattr(moderngl, "create_standalone_context", boom)
+    monkeypatch.setattr(gl, "_SHARED", {})  # no cached context: make_renderer must start one
     with pytest.raises(RendererUnavailable, match="libegl1"):
         make_renderer("gl")
+
+
+def test_gl_renderers_share_one_context_and_follow_scene_changes(gl_ctx):
+    from eyehand.vision.gl import GLRenderer
+
+    a, b = GLRenderer(Camera(16, 16)), GLRenderer(Camera(16, 16))
+    assert a.ctx is b.ctx
+    s1, s2 = Scene(), Scene()
+    s1.add_sphere(0.3, transform(t=(0, 2, 0)), object_id=3)
+    s2.add_sphere(0.3, transform(t=(0, 2, 0)), object_id=9)  # same geometry_version as s1
+    assert 3 in a.render(s1, np.eye(4))[0] and 9 in a.render(s2, np.eye(4))[0]
+    a.close()
+    b.close()
 
 
 def test_gl_bad_input(gl_ctx):

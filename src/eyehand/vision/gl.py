@@ -66,6 +66,16 @@ def _view_vertices(V, F, f_start, f_count, poses, world2eye, out):
                                          + M[r, 2] * V[v, 2] + M[r, 3])
 
 
+_SHARED = {}
+
+
+def shared_context():
+    """One headless context per process, shared by every GLRenderer that is not given one."""
+    if "ctx" not in _SHARED:
+        _SHARED["ctx"] = create_context()
+    return _SHARED["ctx"]
+
+
 def create_context():
     """A headless moderngl context on EGL, or RendererUnavailable naming what is missing."""
     try:
@@ -90,7 +100,7 @@ class GLRenderer:
 
     def __init__(self, camera: Camera | None = None, ctx=None) -> None:
         self.camera = Camera() if camera is None else camera
-        self.ctx = create_context() if ctx is None else ctx
+        self.ctx = shared_context() if ctx is None else ctx
         ctx = self.ctx
         W, H = self.camera.width, self.camera.height
         self._color = ctx.renderbuffer((W, H), components=4, dtype="f1", samples=0)
@@ -123,6 +133,7 @@ class GLRenderer:
         self._vao = self.ctx.vertex_array(
             self.prog, [(self._vbo, "3f", "in_view"), (self._cbo, "4f1", "in_color")])
         self._version = scene.geometry_version
+        self._scene = scene
 
     def render(self, scene, eye2world, exclude_ids=(), out=None):
         """Same contract as :meth:`BuiltinRenderer.render`."""
@@ -130,7 +141,7 @@ class GLRenderer:
 
         T = check_eye2world(eye2world)
         ids, depth = _check_out(out, self.camera)
-        if self._version != scene.geometry_version:
+        if scene is not getattr(self, "_scene", None) or self._version != scene.geometry_version:
             self._upload_geometry(scene)
         pk = scene.packed()
         _view_vertices(pk["vertices"], pk["faces"], pk["f_start"], pk["f_count"], scene.poses,
