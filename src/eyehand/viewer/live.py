@@ -159,7 +159,7 @@ class LiveViewer:
         d = base[:2] - look[:2]
         d = d / max(np.linalg.norm(d), 1e-6)
         side = np.array([d[1], -d[0]])  # to the agents' right
-        eye = np.array([look[0] + 2.6 * d[0] + 1.2 * side[0], look[1] + 2.6 * d[1] + 1.2 * side[1], look[2] + 1.5])
+        eye = np.array([look[0] + 1.9 * d[0] + 0.9 * side[0], look[1] + 1.9 * d[1] + 0.9 * side[1], look[2] + 1.1])
         self.server.initial_camera.position = tuple(float(v) for v in eye)
         self.server.initial_camera.look_at = tuple(float(v) for v in look)
 
@@ -442,6 +442,13 @@ class LiveViewer:
             n_mem = sum(1 for i in a.memory.known_ids() if (o := self._object_by_id(i)) is not None and o.owner is None)
             lines.append(f"{mark}**{_md(name)}** phase: {phase}, status: {status}, target: {_md(target)}, "
                          f"attention: {a.attention_level}, remembers {n_mem} objects")
+        sel = w.agents.get(self.selected)
+        if sel is not None and sel.requests:
+            r = sel.requests[-1]
+            steps = " > ".join(f"{ph.value} {t:.2f}" for t, ph in r.timeline)
+            end = "" if r.status is None else f" = {r.status.value}"
+            lines.append(f"{_md(sel.name)} reach {_md(r.target)} ({r.hand or '?'} hand) at {r.requested_at:.2f} s: "
+                         f"{steps}{end}")
         if self.message:
             lines.append(f"*{_md(self.message)}*")
         text = "  \n".join(lines)
