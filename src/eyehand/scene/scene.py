@@ -57,6 +57,7 @@ class Scene:
 
     Examples
     --------
+    >>> from eyehand.transforms import transform
     >>> scene = Scene()
     >>> glass = scene.add_cylinder(0.035, 0.12, transform(t=(0, 0.5, 0.8)), name="glass")
     """

@@ -248,7 +248,7 @@ def scan(ids: np.ndarray, depth: np.ndarray, camera: Camera, time: float,
         Keyed by object id, in increasing id order.
     """
     mp = _check_min_pixels(min_pixels)
-    if ids.shape != camera.shape if isinstance(ids, np.ndarray) else True:
+    if not isinstance(ids, np.ndarray) or ids.shape != camera.shape:
         raise ValueError(f"ids shape {getattr(ids, 'shape', None)} does not match the camera "
                          f"{camera.shape}")
     t = float(time)
