@@ -193,3 +193,15 @@ def test_packed_geometry_follows_adds_and_removes():
     assert s.geometry_version > v0
     pk = s.packed()
     assert pk["ids"].tolist() == [b] and pk["faces"].min() == 0
+
+
+def test_scene_import_stays_light():
+    """``import eyehand.scene`` loads neither numba nor GL nor trimesh (they load where used)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, eyehand, eyehand.scene; "
+            "bad = [m for m in ('numba', 'moderngl', 'trimesh', 'viser') if m in sys.modules]; "
+            "print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
