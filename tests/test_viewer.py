@@ -504,3 +504,19 @@ def test_replay_viewer_seeks_and_draws_the_recorded_poses(recorded, server):
     for name, h in v._ghosts.items():
         assert np.allclose(h.position, ghosts[name], atol=1e-6)
         assert np.linalg.norm(ghosts[name] - names[name].poses[k][:3, 3]) < 0.2  # believed near the truth
+
+
+def test_live_run_waits_for_the_first_browser_then_ignores_arrivals(server, scenario_file):
+    from eyehand.scenarios import build_world, load
+    from eyehand.viewer.live import LiveViewer
+
+    v = LiveViewer(build_world(load(str(scenario_file)), record=False), server, wait_for_client=True)
+    v.frame(1 / 30)
+    assert v.world.steps == 0 and "waiting for a browser" in v.status_md.content and v.pause_cb.value
+    v.commands.put("connected")
+    v.frame(1 / 30)
+    assert v.world.steps == 2 and not v.pause_cb.value
+    v.commands.put("pause", True)
+    v.commands.put("connected")  # a second browser does not overrule the pause
+    v.frame(1 / 30)
+    assert v.world.steps == 2 and v.paused and v.pause_cb.value

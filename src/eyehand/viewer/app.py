@@ -44,14 +44,15 @@ def run_view(args, out, err) -> int:
             if rec is not None:
                 from .replay import ReplayViewer
 
-                viewer = ReplayViewer(rec, server)
+                viewer = ReplayViewer(rec, server, wait_for_client=True)
             else:
                 from ..scenarios import build_world, duration
                 from .live import LiveViewer
 
                 world = build_world(data, seed=getattr(args, "seed", None), renderer=getattr(args, "renderer", None),
                                     record=False)
-                viewer = LiveViewer(world, server, title=str(data.get("name", scenario)), duration=duration(data))
+                viewer = LiveViewer(world, server, title=str(data.get("name", scenario)), duration=duration(data),
+                                    wait_for_client=True)
         except ValueError as exc:
             return _fail(err, str(exc))
         shown = "localhost" if host in ("0.0.0.0", "::") else host

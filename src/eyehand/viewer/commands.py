@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 KINDS = frozenset({
     "pause",    # (bool,)
+    "connected",  # () a browser connected (the first one starts a waiting run)
     "step",     # ()
     "speed",    # (float,)
     "select",   # (agent name,)

@@ -63,10 +63,14 @@ class LiveViewer:
         Scenario name shown in the panel.
     duration : float, optional
         The scenario's duration, s (shown; the world keeps running after it).
+    wait_for_client : bool
+        Start paused and run from the moment the first browser connects (so the start of the
+        scenario is not missed); after that the simulation runs whether browsers come or go.
     """
 
     def __init__(self, world, server, *, title: str = "", duration: float | None = None,
-                 frame_rate: float = FRAME_RATE, max_ticks_per_frame: int = MAX_TICKS_PER_FRAME):
+                 frame_rate: float = FRAME_RATE, max_ticks_per_frame: int = MAX_TICKS_PER_FRAME,
+                 wait_for_client: bool = False):
         self.world = world
         self.server = server
         self.title = title
@@ -74,7 +78,8 @@ class LiveViewer:
         self.frame_rate = float(frame_rate)
         self.max_ticks_per_frame = int(max_ticks_per_frame)
         self.commands = CommandQueue()
-        self.paused = False
+        self.paused = bool(wait_for_client)
+        self.waiting = bool(wait_for_client)
         self.speed = 1.0
         self.selected = next(iter(world.agents), None)
         self.target = None  # object of the object dropdown (where the gizmo sits)
@@ -177,7 +182,7 @@ class LiveViewer:
         self.target = objects[0] if self.object_names() else None
         self.status_md = gui.add_markdown("starting")
         with gui.add_folder("Simulation"):
-            self.pause_cb = gui.add_checkbox("Paused", initial_value=False)
+            self.pause_cb = gui.add_checkbox("Paused", initial_value=self.paused)
             self.step_btn = gui.add_button("Step one tick")
             self.speed_sl = gui.add_slider("Speed", min=SPEED_RANGE[0], max=SPEED_RANGE[1], step=0.1, initial_value=1.0)
         with gui.add_folder("Agent"):
@@ -211,6 +216,8 @@ class LiveViewer:
         self.forget_btn.on_click(from_client(lambda e: put("forget", self.agent_dd.value)))
         self.gizmo_cb.on_update(from_client(lambda e: put("gizmo", bool(e.target.value))))
         self.raw_cb.on_update(from_client(lambda e: put("raw", bool(e.target.value))))
+        if self.waiting:
+            self.server.on_client_connect(lambda client: put("connected"))
 
     # ------------------------------------------------------------------ commands (sim thread)
     def execute(self, cmd) -> None:
@@ -220,8 +227,14 @@ class LiveViewer:
         try:
             if k == "pause":
                 self.paused = bool(a[0])
+                self.waiting = False
+            elif k == "connected":
+                if self.waiting:  # the first browser starts the run
+                    self.waiting = False
+                    self.paused = False
             elif k == "step":
                 self.paused = True
+                self.waiting = False
                 self._pending_steps += 1
             elif k == "speed":
                 self.speed = checked_number(a[0], *SPEED_RANGE, "speed")
@@ -256,6 +269,8 @@ class LiveViewer:
                 self._shown_percept = (None, None, None)
         except (ValueError, IndexError, TypeError) as exc:
             self.message = f"ignored {k}: {exc}"
+        if self.pause_cb.value != self.paused:
+            self.pause_cb.value = self.paused
 
     def _place_gizmo(self, force: bool = False) -> None:
         g = self._gizmo
@@ -433,7 +448,8 @@ class LiveViewer:
         if now - t0 >= 1.0:
             rate = (w.time - s0) / (now - t0)
             self._rate = (now, w.time, rate)
-        state = "paused" if self.paused else f"running x{self.speed:.1f} (measured {rate:.2f})"
+        state = ("waiting for a browser" if self.waiting else "paused" if self.paused
+                 else f"running x{self.speed:.1f} (measured {rate:.2f})")
         dur = f" of {self.duration:g} s" if self.duration is not None else ""
         lines = [f"**{_md(self.title)}** t = {w.time:.2f} s{dur}, {state}"]
         for name, a in w.agents.items():

@@ -19,7 +19,7 @@ GHOST_OPACITY = 0.35  # beliefs.csv has no time-of-seeing: markers do not fade i
 class ReplayViewer:
     """Play a :class:`~eyehand.viewer.recording.Recording` in a viser server."""
 
-    def __init__(self, recording, server, *, frame_rate: float = FRAME_RATE):
+    def __init__(self, recording, server, *, frame_rate: float = FRAME_RATE, wait_for_client: bool = False):
         from ..vision import Camera
 
         self.rec = recording
@@ -27,7 +27,7 @@ class ReplayViewer:
         self.frame_rate = float(frame_rate)
         self.commands = CommandQueue()
         self.t = float(recording.times[0])
-        self.playing = True
+        self.playing = not wait_for_client
         self.speed = 1.0
         self.selected = next(iter(recording.agents), None)
         self.frames = 0
@@ -70,7 +70,7 @@ class ReplayViewer:
         dt = float(recording.summary.get("dt") or (np.median(np.diff(recording.times)) if len(recording.times) > 1 else 0.01))
         self.status_md = gui.add_markdown("loading")
         with gui.add_folder("Replay"):
-            self.play_cb = gui.add_checkbox("Playing", initial_value=True)
+            self.play_cb = gui.add_checkbox("Playing", initial_value=self.playing)
             self.time_sl = gui.add_slider("Time (s)", min=t0, max=max(t1, t0 + dt), step=dt, initial_value=t0)
             self.speed_sl = gui.add_slider("Speed", min=SPEED_RANGE[0], max=SPEED_RANGE[1], step=0.1, initial_value=1.0)
             agents = list(recording.agents) or ["(no agent)"]
@@ -86,6 +86,9 @@ class ReplayViewer:
         self.time_sl.on_update(from_client(lambda e: put("seek", e.target.value)))
         self.speed_sl.on_update(from_client(lambda e: put("speed", e.target.value)))
         self.agent_dd.on_update(from_client(lambda e: put("select", e.target.value)))
+        self._waiting = bool(wait_for_client)
+        if self._waiting:
+            server.on_client_connect(lambda client: put("connected"))
         self.draw()
 
     def execute(self, cmd) -> None:
@@ -94,16 +97,24 @@ class ReplayViewer:
         try:
             if k == "play":
                 self.playing = bool(a[0])
+                self._waiting = False
+                if self.playing and self.t >= float(times[-1]):
+                    self.t = float(times[0])  # play again from the start
+            elif k == "connected":
+                if self._waiting:
+                    self._waiting = False
+                    self.playing = True
             elif k == "seek":
                 self.t = checked_number(a[0], float(times[0]), float(times[-1]), "time")
                 self.playing = False
-                self.play_cb.value = False
             elif k == "speed":
                 self.speed = checked_number(a[0], *SPEED_RANGE, "speed")
             elif k == "select":
                 self.selected = checked_name(a[0], set(self.rec.agents), "agent")
         except (ValueError, IndexError, TypeError):
             pass
+        if self.play_cb.value != self.playing:
+            self.play_cb.value = self.playing
 
     def frame(self, wall_dt: float) -> None:
         for cmd in self.commands.drain():
