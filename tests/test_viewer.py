@@ -330,8 +330,18 @@ def test_live_commands_reach_pause_step_and_cap(live):
     phase, status, _ = request_state(w.agents["alice"], w.time)
     assert phase in ("look", "visual_reach", "correction") and status == "running"
     assert f"phase: {phase}, status: running, target: glass" in live.status_md.content
-    assert live._goals["alice"].visible == (w.agents["alice"].controller.active is not None
-                                            and w.agents["alice"].controller._goal_world is not None)
+    ctl = w.agents["alice"].controller
+    for _ in range(30):
+        if request_state(w.agents["alice"], w.time)[0] in ("visual_reach", "correction"):
+            break
+        live.frame(1 / 60)
+    assert ctl.active is not None and ctl._goal_world is not None
+    goal = live._goals["alice"]
+    assert goal.visible and np.allclose(goal.position, ctl._goal_world)
+    assert live._goal_labels["alice"].text == "alice: glass grasp point"
+    for _ in range(60):
+        live.frame(1 / 30)
+    assert ctl.active is None and not goal.visible  # done: the marker goes
 
 
 def test_live_rejects_what_the_page_does_not_offer(live):
@@ -520,3 +530,21 @@ def test_live_run_waits_for_the_first_browser_then_ignores_arrivals(server, scen
     v.commands.put("connected")  # a second browser does not overrule the pause
     v.frame(1 / 30)
     assert v.world.steps == 2 and v.paused and v.pause_cb.value
+
+
+def test_http_serves_only_the_client_bundle_and_no_share_link(server):
+    """No file paths from the client: the page's HTTP server answers nothing outside viser's bundle."""
+    from viser import _messages
+
+    port = server.get_port()
+    for path, want in (("/", b" 200 "), ("/../../../../../../etc/passwd", b" 404 "),
+                       ("/%2e%2e/%2e%2e/%2e%2e/%2e%2e/etc/passwd", b" 404 "), ("//etc/passwd", b" 404 ")):
+        with socket.create_connection(("127.0.0.1", port), timeout=5) as c:
+            c.sendall(f"GET {path} HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n".encode())
+            data = b""
+            while chunk := c.recv(65536):
+                data += chunk
+        assert want in data.split(b"\r\n", 1)[0], (path, data[:80])
+        assert b"root:" not in data
+    assert _messages.ShareUrlRequest not in server._websock_server._incoming_handlers
+    assert server.request_share_url() is None

@@ -97,6 +97,7 @@ class LiveViewer:
         self._body_last: dict[str, np.ndarray] = {}
         self._eyes: dict[str, object] = {}
         self._goals: dict[str, object] = {}
+        self._goal_labels: dict[str, object] = {}
         self._ghosts: dict[int, list] = {}  # id -> [handle, last position, last opacity]
         self._ghost_owner = None
         self._shown_percept = (None, None, None)
@@ -146,6 +147,8 @@ class LiveViewer:
                                   thickness=0.004, wxyz=q_cam)
             self._eyes[name] = eye
             self._goals[name] = sc.add_icosphere(f"/goals/a{k}", radius=0.018, color=GOAL_COLOR, visible=False)
+            self._goal_labels[name] = sc.add_label(f"/goals/a{k}/label", "", position=(0.0, 0.0, 0.04),
+                                                   font_screen_scale=0.7)
         self._gizmo = sc.add_transform_controls("/gizmo", scale=0.3, disable_rotations=True,
                                                 translation_limits=MOVE_LIMITS, visible=False)
 
@@ -388,6 +391,9 @@ class LiveViewer:
             if not h.visible or np.max(np.abs(np.asarray(h.position) - p)) > 1e-5:
                 h.position = tuple(float(v) for v in p)
                 h.visible = True
+            text = f"{name}: {a.controller.active.target} grasp point"
+            if self._goal_labels[name].text != text:
+                self._goal_labels[name].text = text
 
     def _draw_memory(self) -> None:
         """Ghosts of the selected agent's beliefs: its objects at the believed places, fading."""
