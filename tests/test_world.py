@@ -247,3 +247,19 @@ def test_run_outputs_written(tmp_path):
     assert {"alice_joints.png", "alice_hand_speed.png", "alice_hand_to_target.png"} <= plots
     header = (out / "telemetry.csv").read_text().splitlines()[0].split(",")
     assert header[:5] == ["time", "agent", "phase", "attention", "target"] and "q_elbow_flexion_r" in header
+
+
+def test_thread_count_does_not_change_the_run():
+    from eyehand.scenarios import build_world, duration, load
+
+    data = load("bar-crowd", agents=6, seed=2)
+    runs = []
+    for threads in (1, 2):
+        w = build_world(data, record=False, threads=threads)
+        w.run(2.0)
+        runs.append((np.array([a.q for a in w.agents.values()]), w.scene.poses.copy(),
+                     [a.summary() for a in w.agents.values()]))
+        w.close()
+    assert np.array_equal(runs[0][0], runs[1][0])
+    assert np.array_equal(runs[0][1], runs[1][1])
+    assert runs[0][2] == runs[1][2]

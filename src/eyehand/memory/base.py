@@ -198,10 +198,17 @@ class NameTable:
 def unpack_percept(percept, view: ViewQuery | None) -> tuple[list[Observation], ViewQuery | None]:
     """Observations and the image-query object from what one look delivered.
 
+    For a vision ``Percept`` the observations come back as its ``ObservationTable`` (arrays
+    ``ids``, ``sph``, ``pixels`` and one ``time``), unchecked: the scan made them.
+
     Accepts a Percept-like object (``.observations``: Mapping id -> Observation; its
     ``place_in_view``/``place_covered`` become the view query unless ``view`` is given), a Mapping
     id -> Observation, or an iterable of Observations. Checks types, ids and duplicates.
     """
+    if _is_vision_percept(percept):
+        # Trusted fast path: the scan built these (unique ids >= 1, finite, distance > near > 0),
+        # and a crowd look carries hundreds of them: skip the per-observation checks.
+        return percept.observations, (percept if view is None else _checked_view(view))
     if hasattr(percept, "observations"):
         source = percept.observations
         if view is None and hasattr(percept, "place_in_view") and hasattr(percept, "place_covered"):
@@ -235,10 +242,19 @@ def unpack_percept(percept, view: ViewQuery | None) -> tuple[list[Observation], 
             raise ValueError(f"observation must be finite, got {obs!r}")
         if obs.distance <= 0.0:
             raise ValueError(f"observation distance must be > 0 m, got {obs!r}")
-    if view is not None and not (callable(getattr(view, "place_in_view", None))
-                                 and callable(getattr(view, "place_covered", None))):
+    return observations, (None if view is None else _checked_view(view))
+
+
+def _checked_view(view):
+    if not (callable(getattr(view, "place_in_view", None)) and callable(getattr(view, "place_covered", None))):
         raise ValueError(f"view must offer place_in_view(p_in_view) and place_covered(p_in_view), got {view!r}")
-    return observations, view
+    return view
+
+
+def _is_vision_percept(obj) -> bool:
+    from ..vision.percept import Percept
+
+    return type(obj) is Percept
 
 
 AgentKey = Hashable

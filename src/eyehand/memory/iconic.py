@@ -228,9 +228,14 @@ class IconicMemory:
         t = _check_time("time", time)
         if self._last_look is not None and t < self._last_look:
             raise ValueError(f"time must not go back: got {t!r} after a look at {self._last_look!r}")
-        for obs in observations:
-            if obs.time > t + 1e-9:
-                raise ValueError(f"observation time {obs.time!r} is after the look time {t!r}: {obs!r}")
+        table = hasattr(observations, "sph")  # a vision ObservationTable: arrays, one time stamp
+        if table:
+            if observations.time > t + 1e-9:
+                raise ValueError(f"observation time {observations.time!r} is after the look time {t!r}")
+        else:
+            for obs in observations:
+                if obs.time > t + 1e-9:
+                    raise ValueError(f"observation time {obs.time!r} is after the look time {t!r}: {obs!r}")
         if eye2world is None and hasattr(percept, "observations"):
             eye2world = getattr(percept, "eye2world", None)
         if eye2world is not None:
@@ -252,10 +257,14 @@ class IconicMemory:
         k = len(observations)
         if k == 0:
             return np.zeros(0, dtype=np.int64)
-        ids = np.fromiter((o.object_id for o in observations), dtype=np.int64, count=k)
-        sph = np.array([(o.distance, o.azimuth, o.elevation) for o in observations], dtype=np.float64)
-        times = np.fromiter((o.time for o in observations), dtype=np.float64, count=k)
-        pix = np.fromiter((o.pixel_count for o in observations), dtype=np.int64, count=k)
+        if hasattr(observations, "sph"):  # ObservationTable: already arrays
+            ids, sph, pix = observations.ids, observations.sph, observations.pixels
+            times = np.full(k, observations.time)
+        else:
+            ids = np.fromiter((o.object_id for o in observations), dtype=np.int64, count=k)
+            sph = np.array([(o.distance, o.azimuth, o.elevation) for o in observations], dtype=np.float64)
+            times = np.fromiter((o.time for o in observations), dtype=np.float64, count=k)
+            pix = np.fromiter((o.pixel_count for o in observations), dtype=np.int64, count=k)
         P_view = cartesian_from_spherical(sph)
         R = self._view2anchor[:3, :3]
         P_anchor = apply(self._view2anchor, P_view)

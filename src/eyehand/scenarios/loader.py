@@ -32,6 +32,9 @@ WORLD_KEYS = {"dt", "duration", "seed"}
 OBJECT_KEYS = {"name", "shape", "position", "heading_deg", "extents", "radius", "height", "p0", "p1", "path"}
 AGENT_KEYS = {"name", "height", "posture", "position", "heading_deg", "hand", "memory", "attention", "gaze"}
 EXPECT_KEYS = {"status", "phases"}
+SHAPES = ("box", "sphere", "cylinder", "capsule", "mesh")
+AGENT_CHOICES = {"posture": ("seated", "standing"), "hand": ("right", "left"), "memory": ("layered", "iconic"),
+                 "attention": ("passive", "normal", "active")}
 GENERATED = ("bar-crowd",)
 
 
@@ -59,8 +62,17 @@ def _check_keys(table: dict, allowed: set, where: str, text: str) -> None:
             raise ScenarioError(f"{where}: unknown key {k!r}{_line_of(text, k)}; allowed: {', '.join(sorted(allowed))}")
 
 
+def _finite(v) -> bool:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an int beyond float range (Python callers; TOML ints are 64-bit)
+        return False
+
+
 def _num(v, where, key, text, positive=False, nonneg=False):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    if not _finite(v):
         raise ScenarioError(f"{where}: {key} = {v!r}{_line_of(text, key)} must be a finite number")
     if positive and v <= 0:
         raise ScenarioError(f"{where}: {key} = {v!r}{_line_of(text, key)} must be positive")
@@ -69,11 +81,35 @@ def _num(v, where, key, text, positive=False, nonneg=False):
     return float(v)
 
 
+def _vec(v, n, where, key, text):
+    if (not isinstance(v, (list, tuple)) or len(v) != n
+            or not all(map(_finite, v))):
+        raise ScenarioError(f"{where}: {key} = {v!r}{_line_of(text, key)} must be {n} finite numbers")
+
+
+def _str(v, where, key, text, choices=None):
+    if not isinstance(v, str) or not v or (choices is not None and v not in choices):
+        allowed = f" ({' | '.join(choices)})" if choices else ""
+        raise ScenarioError(f"{where}: {key} = {v!r}{_line_of(text, key)} must be a non-empty string{allowed}")
+
+
+def _tables(data, key, source, text) -> list:
+    v = data.get(key, [])
+    if not isinstance(v, list) or not all(isinstance(t, dict) for t in v):
+        raise ScenarioError(f"{source}: {key} = {v!r}{_line_of(text, key)} must be an array of tables ([[{key}]])")
+    return v
+
+
 def validate(data: dict, text: str = "", source: str = "scenario") -> dict:
     """Check a scenario dict (as parsed from TOML); returns it. Raises ScenarioError."""
     if not isinstance(data, dict):
-        raise ScenarioError(f"{source}: a scenario must be a table")
+        raise ScenarioError(f"{source}: a scenario must be a table, got {data!r}")
     _check_keys(data, TOP_KEYS, source, text)
+    for key in ("world", "expect"):
+        if not isinstance(data.get(key, {}), dict):
+            raise ScenarioError(f"{source}: {key} = {data[key]!r}{_line_of(text, key)} must be a table ([{key}])")
+    for key in ("objects", "agents", "events"):
+        _tables(data, key, source, text)
     w = data.get("world", {})
     _check_keys(w, WORLD_KEYS, f"{source} [world]", text)
     if "dt" in w:
@@ -88,28 +124,52 @@ def validate(data: dict, text: str = "", source: str = "scenario") -> dict:
         for k in ("name", "shape", "position"):
             if k not in o:
                 raise ScenarioError(f"{where}: missing key {k!r}")
+        _str(o["name"], where, "name", text)
+        _str(o["shape"], where, "shape", text, SHAPES)
+        _vec(o["position"], 3, where, "position", text)
         for k in ("radius", "height"):
             if k in o:
                 _num(o[k], where, k, text, positive=True)
+        for k in ("extents", "p0", "p1"):
+            if k in o:
+                _vec(o[k], 3, where, k, text)
+        if "heading_deg" in o:
+            _num(o["heading_deg"], where, "heading_deg", text)
+        if "path" in o:
+            _str(o["path"], where, "path", text)
     for i, a in enumerate(data.get("agents", [])):
         where = f"{source} [[agents]] #{i + 1}"
         _check_keys(a, AGENT_KEYS, where, text)
         if "name" not in a:
             raise ScenarioError(f"{where}: missing key 'name'")
+        _str(a["name"], where, "name", text)
         if "height" in a:
             _num(a["height"], where, "height", text, positive=True)
+        if "heading_deg" in a:
+            _num(a["heading_deg"], where, "heading_deg", text)
+        for k, n in (("position", 2), ("gaze", 2)):
+            if k in a:
+                _vec(a[k], n, where, k, text)
+        for k, choices in AGENT_CHOICES.items():
+            if k in a:
+                _str(a[k], where, k, text, choices)
     for i, e in enumerate(data.get("events", [])):
         where = f"{source} [[events]] #{i + 1}"
         try:
             check_entry(e, where)
         except ValueError as exc:
-            bad = re.findall(r"key\(s\) ([\w, ]+)|do = '(\w+)'|(at|delay) = ", str(exc))
+            bad = re.findall(r"key\(s\) ([\w, ]+)|do = '(\w+)'|: (\w+) = ", str(exc))
             key = next((x for t in bad for x in t if x), "")
             raise ScenarioError(f"{exc}{_line_of(text, key.split(',')[0].strip()) if key else ''}") from None
     for agent, exp in data.get("expect", {}).items():
         if not isinstance(exp, dict):
-            raise ScenarioError(f"{source} [expect.{agent}] must be a table")
+            raise ScenarioError(f"{source} [expect.{agent}] must be a table, got {exp!r}")
         _check_keys(exp, EXPECT_KEYS, f"{source} [expect.{agent}]", text)
+        if "status" in exp:
+            _str(exp["status"], f"{source} [expect.{agent}]", "status", text)
+        ph = exp.get("phases", [])
+        if not isinstance(ph, list) or not all(isinstance(x, str) for x in ph):
+            raise ScenarioError(f"{source} [expect.{agent}]: phases = {ph!r}{_line_of(text, 'phases')} must be a list of strings")
     return data
 
 
@@ -141,7 +201,8 @@ def load(name_or_path: str, *, agents: int | None = None, seed: int = 0) -> dict
     return data
 
 
-def build_world(data: dict, *, seed: int | None = None, renderer: str | None = None, record: bool = True):
+def build_world(data: dict, *, seed: int | None = None, renderer: str | None = None, record: bool = True,
+                threads: int | None = None):
     """A World populated from a validated scenario dict (objects, agents, events)."""
     import numpy as np
 
@@ -149,7 +210,7 @@ def build_world(data: dict, *, seed: int | None = None, renderer: str | None = N
 
     w = data.get("world", {})
     world = World(seed=int(seed if seed is not None else w.get("seed", 0)), dt=float(w.get("dt", 1.0 / 60.0)),
-                  renderer=renderer, record=record)
+                  renderer=renderer, record=record, threads=threads)
     for o in data.get("objects", []):
         size = {k: o[k] for k in ("extents", "radius", "height", "p0", "p1", "path") if k in o}
         world.add_object(o["name"], o["shape"], position=o["position"], heading_deg=o.get("heading_deg", 0.0), **size)

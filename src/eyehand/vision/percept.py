@@ -27,7 +27,7 @@ from ..validate import check_nonnegative, check_point
 from .camera import Camera
 from .observation import Observation
 from .render import check_eye2world, world2eye_from
-from .scan import (DEFAULT_MIN_PIXELS, Scanner, _check_min_pixels, observations_from_boxes)
+from .scan import DEFAULT_MIN_PIXELS, Scanner, _check_min_pixels, observation_table
 
 VISIBILITY_STATES = ("visible", "outside_fov", "occluded", "too_small", "absent")
 
@@ -42,8 +42,9 @@ class Percept:
         Simulation time of the capture, seconds.
     eye2world : (4, 4) float64
         View frame at capture time.
-    observations : dict[int, Observation]
-        Ids with at least ``min_pixels`` pixels.
+    observations : Mapping[int, Observation]
+        Ids with at least ``min_pixels`` pixels (an ``ObservationTable``: a read-only mapping
+        backed by arrays, from :func:`perceive`).
     ids : (H, W) int32 id image (row 0 = top, 0 = background)
     depth : (H, W) float32 view-axis depth, metres, +inf on background
     camera : Camera
@@ -86,6 +87,32 @@ class Percept:
         i = min(int(np.floor(u)), self.camera.width - 1)
         j = min(int(np.floor(v)), self.camera.height - 1)
         return j, i
+
+    def _pixels_of(self, P_in_view):
+        """(n,) in-view mask and the (row, column) of the in-view points of (n, 3) view points."""
+        P = np.asarray(P_in_view, dtype=np.float64).reshape(-1, 3)
+        inside = self.camera.in_view(P)
+        if not inside.any():
+            return inside, None, None
+        uvd = self.camera.project(P[inside])
+        i = np.minimum(np.floor(uvd[:, 0]).astype(np.int64), self.camera.width - 1)
+        j = np.minimum(np.floor(uvd[:, 1]).astype(np.int64), self.camera.height - 1)
+        return inside, j, i
+
+    def places_in_view(self, P_in_view) -> np.ndarray:
+        """Batched :meth:`place_in_view`: (n, 3) view-frame points -> (n,) bool."""
+        return self._pixels_of(P_in_view)[0]
+
+    def places_covered(self, P_in_view, margin: float = 0.05) -> np.ndarray:
+        """Batched :meth:`place_covered` (no ``ignore_ids``): (n, 3) -> (n,) bool."""
+        m = check_nonnegative("margin", margin)
+        P = np.asarray(P_in_view, dtype=np.float64).reshape(-1, 3)
+        inside, j, i = self._pixels_of(P)
+        out = np.zeros(len(P), dtype=bool)
+        if j is not None:
+            ids = self.ids[j, i]
+            out[inside] = (ids != 0) & (self.depth[j, i] < P[inside, 1] - m)
+        return out
 
     def place_in_view(self, p_in_view) -> bool:
         """True if the view-frame point (3,) lies inside the frustum (image, near..far)."""
@@ -148,9 +175,9 @@ def perceive(renderer, scene, eye2world, time: float, exclude_ids=(),
     t0 = _time.perf_counter()
     ids, depth = renderer.render(scene, T, excl)
     oids, box, dep = (scanner or Scanner()).boxes(ids, depth)
-    obs = observations_from_boxes(oids, box, dep, renderer.camera, t, mp)
+    obs = observation_table(oids, box, dep, renderer.camera, t, mp)
     elapsed = _time.perf_counter() - t0
-    counts = {int(i): int(c) for i, c in zip(oids, box[:, 0])}
+    counts = dict(zip(oids.tolist(), box[:, 0].tolist()))
     return Percept(t, T, obs, ids, depth, renderer.camera, counts, mp, excl, elapsed)
 
 

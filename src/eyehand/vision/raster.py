@@ -245,7 +245,7 @@ def _clip_plane(src, n, dst, a, b, c, d):
     return m
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)  # nogil: agents' views render in parallel threads
 def render_kernel(V, F, slots, spheres, poses, world2eye, cam, ids, depth, PF, PI, poly, TI,
                   TF):
     """Render all objects into ``ids`` (H, W) int32 and ``depth`` (H, W) float32.

@@ -13,6 +13,8 @@ partly hidden object has a truncated box, so its estimate is worse (both kept, a
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import math
 
 import numba
@@ -26,7 +28,7 @@ DEFAULT_MIN_PIXELS = 2
 """Ids covering fewer pixels are specks (border leaks, far objects) and give no observation."""
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def scan_kernel(ids, depth, keys, tab, out_ids, out_box, out_depth):
     """Collect per-id statistics.
 
@@ -168,6 +170,72 @@ def spherical_of_boxes(box, dep, fx, fy, cx, cy, out):
         out[r, 0] = math.sqrt(x * x + d * d + z * z)
         out[r, 1] = math.atan2(x, d)
         out[r, 2] = math.atan2(z, h)
+
+
+class ObservationTable(Mapping):
+    """The observations of one look as arrays, read as a ``dict[int, Observation]``.
+
+    ``ids`` (n,) int64, ``sph`` (n, 3) float64 rows of (distance, azimuth, elevation) in the view
+    frame, ``pixels`` (n,) int64, ``time``. ``Observation`` objects are built only for the ids
+    asked for (a crowd look holds hundreds of body segments; memory reads the arrays).
+    """
+
+    __slots__ = ("ids", "sph", "pixels", "time", "_row", "_cache")
+
+    def __init__(self, ids, sph, pixels, time: float):
+        self.ids = ids
+        self.sph = sph
+        self.pixels = pixels
+        self.time = float(time)
+        self._row = None
+        self._cache = {}
+
+    def _rows(self) -> dict:
+        if self._row is None:
+            self._row = {int(i): r for r, i in enumerate(self.ids.tolist())}
+        return self._row
+
+    def __getitem__(self, object_id) -> Observation:
+        o = self._cache.get(object_id)
+        if o is None:
+            r = self._rows()[object_id]  # KeyError for an id not seen, as a dict
+            s = self.sph[r]
+            o = Observation(int(self.ids[r]), float(s[1]), float(s[2]), float(s[0]), self.time, int(self.pixels[r]))
+            self._cache[object_id] = o
+        return o
+
+    def get(self, object_id, default=None):
+        try:
+            return self[object_id]
+        except (KeyError, TypeError):
+            return default
+
+    def __contains__(self, object_id) -> bool:
+        try:
+            return object_id in self._rows()
+        except TypeError:
+            return False
+
+    def __iter__(self):
+        return iter(self.ids.tolist())
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def __repr__(self) -> str:
+        return f"ObservationTable({len(self)} observations at t={self.time})"
+
+
+def observation_table(oids, box, dep, camera: Camera, time: float,
+                      min_pixels: int = DEFAULT_MIN_PIXELS) -> ObservationTable:
+    """Like :func:`observations_from_boxes`, as an :class:`ObservationTable` (lazy objects)."""
+    keep = box[:, 0] >= min_pixels
+    if not keep.all():
+        oids, box, dep = oids[keep], box[keep], dep[keep]
+    sph = np.empty((len(oids), 3))
+    if len(oids):
+        spherical_of_boxes(box, dep, camera.fx, camera.fy, camera.cx, camera.cy, sph)
+    return ObservationTable(np.asarray(oids, dtype=np.int64), sph, np.asarray(box[:, 0], dtype=np.int64), time)
 
 
 def observations_from_boxes(oids, box, dep, camera: Camera, time: float,

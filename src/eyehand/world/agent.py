@@ -21,7 +21,7 @@ from ..body import (
     shoulder2world,
 )
 from ..transforms import apply, look_rotation, transform
-from ..validate import check_choice, check_finite_array
+from ..validate import check_choice, check_finite_array, check_positive
 
 HANDS = ("right", "left")
 
@@ -47,11 +47,13 @@ class Agent:
         self.q = posture(self.model, self.posture_name)
         self.q_rest = self.q.copy()
         xy = check_finite_array("position", position, (2,))
-        self.root2world = place(self.model, xy, float(heading), self.posture_name)
+        self.root2world = place(self.model, xy, heading, self.posture_name)
         self.frames2world = forward_kinematics(self.model, self.q, self.root2world)
         self.eye2world = eye2world(self.model, self.frames2world)
         self.gaze = GazeController(self.model)
         self.params = params if params is not None else BehaviourParams()
+        if not isinstance(self.params, BehaviourParams):
+            raise ValueError(f"params must be a BehaviourParams, got {params!r}")
         self.memory = world._make_memory(memory, self)
         self.attention_level = attention
         self.percept = None
@@ -102,6 +104,8 @@ class Agent:
         elif isinstance(target, tuple) and len(target) == 3 and target[0] == "direction":
             az = float(check_finite_array("azimuth", target[1], ()))
             el = float(check_finite_array("elevation", target[2], ()))
+            if abs(el) > 90.0:
+                raise ValueError(f"elevation must be within [-90, 90] deg, got {target[2]!r}")
             self.look_target = ("direction", (np.radians(az), np.radians(el)))
         else:
             self.look_target = ("point", check_finite_array("look target", target, (3,)))
@@ -110,8 +114,9 @@ class Agent:
     def walk_to(self, xy, speed: float = 1.2, heading: float | None = None) -> None:
         """Walk (standing) to world ``xy`` at ``speed`` m/s, then turn to ``heading`` (rad) if given."""
         xy = check_finite_array("walk target", xy, (2,))
-        if not np.isfinite(speed) or speed <= 0:
-            raise ValueError(f"speed must be positive, got {speed!r}")
+        speed = check_positive("speed", speed)
+        if heading is not None:
+            heading = float(check_finite_array("heading", heading, ()))
         start = self.root2world[:2, 3].copy()
         dist = float(np.linalg.norm(xy - start))
         t0 = self.world.time
@@ -191,10 +196,18 @@ class Agent:
         self._still = False
 
     # ------------------------------------------------------------------ stages (called by World)
-    def perceive(self, t: float) -> None:
+    def look(self, t: float, eyes=None):
+        """Render and scan this agent's view (no state change; safe in a worker thread)."""
+        eyes = self.world._vision if eyes is None else eyes
+        return eyes.perceive(self.world.scene, self.eye2world, t, exclude_ids=(self.head_id,))
+
+    def perceive(self, t: float, percept=None) -> None:
+        """One vision update: look (unless ``percept`` was made already) and update memory."""
         w = self.world
         t0 = _clock()
-        percept = w._vision.perceive(w.scene, self.eye2world, t, exclude_ids=(self.head_id,))
+        looked_here = percept is None
+        if looked_here:
+            percept = self.look(t)
         t1 = _clock()
         self.percept = percept
         self.n_renderings += 1
@@ -203,7 +216,8 @@ class Agent:
         for ev in self.memory.observe(percept, t, self.eye2world, view=percept) or ():
             self._record_event(ev)
         cost = w.stage_seconds
-        cost["vision"] += t1 - t0
+        if looked_here:
+            cost["vision"] += t1 - t0
         cost["memory"] += _clock() - t1
 
     def inspect(self, object_id: int, t: float):

@@ -16,6 +16,8 @@ latest reach request ended), ``{"phase": [AGENT, PHASE]}`` (its current reach en
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 ACTIONS = {
@@ -36,7 +38,7 @@ def check_entry(entry: dict, where: str = "event") -> dict:
         raise ValueError(f"{where}: an event must be a table, got {entry!r}")
     keys = set(entry)
     do = entry.get("do")
-    if do not in ACTIONS:
+    if not isinstance(do, str) or do not in ACTIONS:
         raise ValueError(f"{where}: unknown action do = {do!r}; known: {', '.join(ACTIONS)}")
     required, optional = ACTIONS[do]
     timing = {"at", "when", "delay"}
@@ -50,20 +52,49 @@ def check_entry(entry: dict, where: str = "event") -> dict:
         raise ValueError(f"{where}: give exactly one of 'at' or 'when'")
     if "at" in entry:
         at = entry["at"]
-        if isinstance(at, bool) or not isinstance(at, (int, float)) or not np.isfinite(at) or at < 0:
+        if not _is_finite(at) or at < 0:
             raise ValueError(f"{where}: at = {at!r} must be a non-negative time in seconds")
     if "delay" in entry:
         d = entry["delay"]
-        if isinstance(d, bool) or not isinstance(d, (int, float)) or not np.isfinite(d) or d < 0:
+        if not _is_finite(d) or d < 0:
             raise ValueError(f"{where}: delay = {d!r} must be a non-negative time in seconds")
     if "when" in entry:
         w = entry["when"]
-        if not isinstance(w, dict) or len(w) != 1 or next(iter(w)) not in CONDITIONS:
+        arg = next(iter(w.values())) if isinstance(w, dict) and len(w) == 1 else None
+        if (not isinstance(w, dict) or len(w) != 1 or next(iter(w)) not in CONDITIONS
+                or not (_is_name(arg) if "phase" not in w
+                        else isinstance(arg, (list, tuple)) and len(arg) == 2 and all(map(_is_name, arg)))):
             raise ValueError(f"{where}: when = {w!r} must be one of {{arrived = AGENT}}, "
                              f"{{reach_done = AGENT}}, {{phase = [AGENT, PHASE]}}")
     if do == "look" and ("target" in entry) == ("direction" in entry):
         raise ValueError(f"{where}: look needs exactly one of 'target' or 'direction'")
+    for k, v in entry.items():  # value types, so that a bad value fails here and not mid-run
+        if k in _NAMES and not _is_name(v):
+            raise ValueError(f"{where}: {k} = {v!r} must be a non-empty string")
+        n = 2 if (k == "to" and do == "walk") else _VECTORS.get(k)
+        if n is not None and not (isinstance(v, (list, tuple)) and len(v) == n and all(map(_is_finite, v))):
+            raise ValueError(f"{where}: {k} = {v!r} must be {n} finite numbers")
+        if k in _NUMBERS and not (_is_finite(v) and (k == "heading_deg" or v > 0)):
+            raise ValueError(f"{where}: {k} = {v!r} must be a finite{'' if k == 'heading_deg' else ' positive'} number")
     return entry
+
+
+_NAMES = {"object", "agent", "target", "shape", "hand", "level", "path"}
+_VECTORS = {"to": 3, "position": 3, "extents": 3, "p0": 3, "p1": 3, "direction": 2}
+_NUMBERS = {"speed", "heading_deg", "radius", "height"}
+
+
+def _is_name(v) -> bool:
+    return isinstance(v, str) and bool(v)
+
+
+def _is_finite(v) -> bool:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an int beyond float range
+        return False
 
 
 class Script:

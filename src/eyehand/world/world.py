@@ -8,6 +8,7 @@ and are kept out of everything that feeds decisions).
 """
 from __future__ import annotations
 
+import os
 from time import perf_counter as _clock
 
 import numpy as np
@@ -32,10 +33,15 @@ class World:
         ``"builtin"`` (default) or ``"gl"``; default from ``EYEHAND_RENDERER``.
     record : bool
         Keep per-tick telemetry (joint angles, hand, gaze, phase, beliefs) for exports.
+    threads : int, optional
+        Threads that render the agents' views of one tick in parallel (built-in renderer; its
+        kernels release the GIL). Default: 2 on a machine with 2 or more cores, else 1. Percepts
+        are a pure function of the scene and the eye pose, and memory is updated afterwards in
+        agent order, so the run is the same whatever the thread count.
     """
 
     def __init__(self, seed: int = 0, dt: float = 1.0 / 60.0, renderer: str | None = None, camera=None,
-                 record: bool = True):
+                 record: bool = True, threads: int | None = None):
         from ..attention import AttentionScheduler
         from .eyes import Eyes
         from .telemetry import Telemetry
@@ -50,6 +56,16 @@ class World:
         self.agents: dict[str, Agent] = {}
         self.scheduler = AttentionScheduler(self.dt)
         self._vision = Eyes(renderer, camera)
+        if threads is None:
+            threads = 2 if (os.cpu_count() or 1) >= 2 and self._vision.kind == "builtin" else 1
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ValueError(f"threads must be a positive integer, got {threads!r}")
+        if threads > 1 and self._vision.kind != "builtin":
+            raise ValueError(f"threads = {threads} needs the builtin renderer (GL contexts are per thread), "
+                             f"got renderer {self._vision.kind!r}")
+        self.threads = threads
+        self._worker_eyes = [Eyes(renderer, camera) for _ in range(threads - 1)]
+        self._pool = None
         self.script = Script(self)
         self.telemetry = Telemetry(self) if record else None
         self._seedseq = np.random.SeedSequence(self.seed)
@@ -93,7 +109,9 @@ class World:
             raise ValueError(f"agent name must be a non-empty string, got {name!r}")
         if name in self.agents:
             raise ValueError(f"an agent named {name!r} already exists")
-        attention = kwargs.get("attention", "passive")
+        from ..attention.levels import check_level
+
+        attention = check_level(kwargs.get("attention", "passive")).value  # before anything is added
         agent = Agent(self, name, **kwargs)
         ids, frames = [], []
         for cap in agent.model.capsules:
@@ -112,7 +130,7 @@ class World:
     def agent(self, name: str) -> Agent:
         try:
             return self.agents[name]
-        except KeyError:
+        except (KeyError, TypeError):
             raise ValueError(f"unknown agent {name!r}; agents: {', '.join(self.agents) or '(none)'}") from None
 
     def move_object(self, name: str, position, heading_deg: float | None = None) -> None:
@@ -121,7 +139,7 @@ class World:
         T = self.scene.pose(oid)
         T[:3, 3] = check_finite_array("position", position, (3,))
         if heading_deg is not None:
-            T[:3, :3] = rot_z(np.radians(float(heading_deg)))
+            T[:3, :3] = rot_z(np.radians(float(check_finite_array("heading_deg", heading_deg, ()))))
         self.scene.set_pose(oid, T)
 
     def remove_object(self, name: str) -> None:
@@ -139,8 +157,7 @@ class World:
         self.script.run_due(t)
         due = self.scheduler.due(self.steps)
         agents = self.agents
-        for name in due:
-            agents[name].perceive(t)
+        self._perceive([agents[n] for n in due], t)
         for a in agents.values():
             a.decide(t)
         t_next = t + self.dt
@@ -170,6 +187,48 @@ class World:
                 return True
             self.step()
         return bool(condition(self))
+
+    def _perceive(self, due: list, t: float) -> None:
+        """Render the due agents' views (in parallel when threads > 1), then update their memories
+        in order."""
+        if self.threads == 1 or len(due) < 2:
+            for a in due:
+                a.perceive(t)
+            return
+        from concurrent.futures import ThreadPoolExecutor
+
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="eyehand-vision")
+        self.scene.packed()  # build shared packed geometry once, before the threads read it
+        t0 = _clock()
+        k = self.threads
+        groups = [due[i::k] for i in range(k)]
+
+        def work(group, eyes):
+            return [a.look(t, eyes) for a in group]
+
+        futures = [self._pool.submit(work, g, e) for g, e in zip(groups[1:], self._worker_eyes)]
+        results = {0: work(groups[0], self._vision)}
+        for i, f in enumerate(futures, start=1):
+            results[i] = f.result()
+        self.stage_seconds["vision"] += _clock() - t0
+        percepts = {}
+        for i, g in enumerate(groups):
+            for a, p in zip(g, results[i]):
+                percepts[a.name] = p
+        for a in due:
+            a.perceive(t, percepts[a.name])
+
+    def close(self) -> None:
+        """Stop the vision worker threads (also done when the world is garbage collected)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+    def __del__(self):
+        pool = getattr(self, "_pool", None)
+        if pool is not None:
+            pool.shutdown(wait=False)
 
     def _update_body_poses(self) -> None:
         if not self.agents:
