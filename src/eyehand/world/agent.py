@@ -271,9 +271,14 @@ class Agent:
 
     # ------------------------------------------------------------------ internals
     def _record_event(self, ev) -> None:
-        name = self.world._name_of(ev.object_id)
-        self.events.append((float(ev.time), str(getattr(ev.kind, "value", ev.kind)), name))
-        self.world._telemetry_event(self, ev, name)
+        w = self.world
+        obj = w.scene.get(ev.object_id) if ev.object_id in w.scene else None
+        name = obj.name if obj is not None else w._name_of(ev.object_id)
+        if obj is None or obj.owner is None:
+            # the agent's event list (summary.json) keeps objects; body segments (hundreds in a
+            # crowd) go to the telemetry only
+            self.events.append((float(ev.time), str(getattr(ev.kind, "value", ev.kind)), name))
+        w._telemetry_event(self, ev, name)
 
     def _aim_gaze_at_look_target(self, t: float, only_if_seen: bool = False) -> None:
         kind, value = self.look_target

@@ -255,7 +255,12 @@ class World:
             raise ValueError(f"unknown object {name!r}; objects: {', '.join(known) or '(none)'}") from None
 
     def _name_of(self, object_id: int):
-        return self.scene.get(object_id).name if object_id in self.scene else None
+        if object_id in self.scene:
+            return self.scene.get(object_id).name
+        for obj in self._removed.values():  # an agent may remember what has left the scene
+            if obj.object_id == object_id:
+                return obj.name
+        return None
 
     def _agent_rng(self, name: str) -> np.random.Generator:
         # child streams in creation order: the same scenario gives the same streams
@@ -264,13 +269,14 @@ class World:
         return np.random.default_rng(child)
 
     def _make_memory(self, kind, agent):
-        from ..memory import IconicMemory, LayeredMemory
+        from ..memory import EventLog, IconicMemory, LayeredMemory
 
         names = self._name_of
+        # the agent forwards events to its own log and the telemetry: the memory need not keep them
         if kind == "iconic":
-            return IconicMemory(names=names)
+            return IconicMemory(names=names, events=EventLog(keep=False), agent=agent.name)
         if kind == "layered":
-            return LayeredMemory(names=names)
+            return LayeredMemory(names=names, events=EventLog(keep=False), agent=agent.name)
         if hasattr(kind, "observe") and hasattr(kind, "believed"):
             return kind
         raise ValueError(f"memory must be 'iconic', 'layered' or a memory model object, got {kind!r}")
