@@ -10,8 +10,15 @@ def main(argv=None) -> dict:
     ap.add_argument("--sizes", default="10,100,1000")
     ap.add_argument("--seconds", type=float, default=None)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--long", type=float, default=None, metavar="MINUTES",
+                    help="instead: a long run of 100 agents, RSS at the start and the end")
     args = ap.parse_args(argv)
-    from eyehand.bench.crowd import print_table, run
+    from eyehand.bench.crowd import long_run, print_table, run
+
+    if args.long is not None:
+        res = long_run(100, args.long)
+        print(json.dumps({k: v for k, v in res.items() if k != "rss_samples"}, indent=1))
+        return res
 
     res = run(sizes=tuple(int(s) for s in args.sizes.split(",")), seconds=args.seconds)
     print(json.dumps(res, indent=2)) if args.json else print_table(res)

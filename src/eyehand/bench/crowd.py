@@ -49,6 +49,43 @@ def _one(n_agents: int, seconds: float, seed: int = 0, warmup: float = 0.25) -> 
     }
 
 
+def _rss_mb() -> float:
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def long_run(n_agents: int = 100, minutes: float = 10.0, seed: int = 0, reach_every_s: float = 30.0) -> dict:
+    """Memory over a long run: RSS after the first 30 simulated seconds and at the end (MB)."""
+    from ..scenarios import build_world
+    from ..scenarios.crowd import crowd_scenario
+
+    seconds = 60.0 * minutes
+    data = crowd_scenario(n_agents, seed=seed, duration=seconds,
+                          reaches_per_agent=max(1, int(seconds // reach_every_s)))
+    w = build_world(data, record=False)
+    samples = []
+    t0 = time.perf_counter()
+    step_s = 30.0
+    while w.time < seconds - 1e-9:
+        w.run(min(step_s, seconds - w.time))
+        samples.append((round(w.time, 3), _rss_mb()))
+    wall = time.perf_counter() - t0
+    done = [r for a in w.agents.values() for r in a.requests if r.status is not None]
+    return {
+        "agents": n_agents, "simulated_s": w.time, "wall_s": wall, "realtime_factor": w.time / wall,
+        "rss_mb_start": samples[0][1], "rss_mb_end": samples[-1][1], "rss_samples": samples,
+        "requests_done": len(done), "reached": sum(r.status.value == "reached" for r in done),
+    }
+
+
 def run(sizes=(10, 100, 1000), seconds: float | None = None, seed: int = 0) -> dict:
     rows = {}
     for n in sizes:
