@@ -10,9 +10,9 @@ from eyehand.reach import (
     ReachSolver,
     arm_end_in_shoulder,
     arm_forward_kinematics,
+    elbow_swivel_angle,
     solve_reach,
 )
-from eyehand.reach._kernels import swivel_angle
 from eyehand.sensorimotor import SensorimotorParams, arm_posture
 from eyehand.transforms import rot_z, transform
 
@@ -104,12 +104,9 @@ def test_accurate_solver_is_closed_form_and_keeps_the_model_swivel():
         if at_limit or np.any(q < chain.lower + 1e-4) or np.any(q > chain.upper - 1e-4):
             continue  # a limit binds: the solver searched the nearest swivel inside the limits
         # the model posture's swivel about its own shoulder-wrist axis
-        Tm = arm_forward_kinematics(chain, qm)
-        phi_model = swivel_angle(Tm[4, :3, 3], Tm[7, :3, 3])
-        T = arm_forward_kinematics(chain, q)
-        d_acc.append(abs(np.angle(np.exp(1j * (swivel_angle(T[4, :3, 3], T[7, :3, 3]) - phi_model)))))
-        Tc = arm_forward_kinematics(chain, ccd["q"][k])
-        d_ccd.append(abs(np.angle(np.exp(1j * (swivel_angle(Tc[4, :3, 3], Tc[7, :3, 3]) - phi_model)))))
+        phi_model = elbow_swivel_angle(chain, qm)
+        d_acc.append(abs(np.angle(np.exp(1j * (elbow_swivel_angle(chain, q) - phi_model)))))
+        d_ccd.append(abs(np.angle(np.exp(1j * (elbow_swivel_angle(chain, ccd["q"][k]) - phi_model)))))
     assert len(d_acc) > 100
     # the model's swivel is kept exactly unless it put a joint out of its limits (then the nearest
     # swivel inside the limits is searched; that posture can end away from a limit when the
@@ -401,3 +398,24 @@ def test_world_orientation_goal():
     assert np.linalg.norm(hand[:3, 3] - p_world) <= 1e-3
     cos = (np.trace(hand[:3, :3].T @ R_world) - 1) / 2
     assert np.degrees(np.arccos(np.clip(cos, -1, 1))) < 1.0
+
+
+def test_elbow_swivel_angle_public():
+    right, left = BODY.arm_chain("right"), BODY.arm_chain("left")
+    # upper arm hanging: the elbow lies on the downward vertical, swivel 0 whatever the rotation
+    for rot in (-30.0, 0.0, 30.0):
+        assert elbow_swivel_angle(right, np.radians([0, 0, rot, 90, 0, 0, 0])) == pytest.approx(0.0, abs=1e-12)
+    # an independent numpy evaluation of the definition, on everyday postures
+    for q in natural_postures(right, 50, seed=102):
+        T = arm_forward_kinematics(right, q)
+        E, W = T[4, :3, 3], T[7, :3, 3]
+        n = W / np.linalg.norm(W)
+        e1 = np.array([0.0, 0.0, -1.0]) + n[2] * n
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(e1, n)
+        Ep = E - (E @ n) * n
+        assert elbow_swivel_angle(right, q) == pytest.approx(np.arctan2(Ep @ e2, Ep @ e1), abs=1e-12)
+        # mirrored joint angles give the same swivel on the left arm
+        assert elbow_swivel_angle(left, q) == pytest.approx(elbow_swivel_angle(right, q), abs=1e-12)
+    # an abducted elbow swings outward: positive
+    assert elbow_swivel_angle(right, np.radians([60, 40, 0, 60, 0, 0, 0])) > 0.0

@@ -116,3 +116,24 @@ def arm_end_in_shoulder(chain, q_arm, end_point: str = "wrist") -> np.ndarray:
     out = np.empty((Q2.shape[0], 3))
     arm_end_batch_kernel(chain.origins, chain.axes, tip_in_hand(chain, end_point), Q2, out)
     return out[0] if single else out
+
+
+def elbow_swivel_angle(chain, q_arm) -> float:
+    """Swivel angle (rad) of the elbow about the shoulder-wrist axis for arm joint angles (7,).
+
+    Measured from the downward vertical projected on the plane normal to the shoulder-wrist axis
+    (the forward direction when that axis is vertical), positive when the elbow swings outward
+    (toward +x for the right arm, -x for the left arm, which is measured mirrored). This is the
+    posture character the accurate solver keeps from the sensorimotor model (docs/reaching.md).
+    """
+    from ._kernels import swivel_angle
+
+    T = arm_forward_kinematics(chain, q_arm)
+    elbow = T[4, :3, 3].copy()
+    wrist = T[7, :3, 3].copy()
+    if chain.side == "left":
+        elbow[0] = -elbow[0]
+        wrist[0] = -wrist[0]
+    if np.linalg.norm(wrist) < 1e-9:
+        raise ValueError(f"the wrist is at the shoulder for q_arm={np.asarray(q_arm).tolist()}: no swivel axis")
+    return float(swivel_angle(elbow, wrist))
