@@ -50,6 +50,8 @@ class World:
             raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
         self.seed = int(seed)
         self.dt = check_positive("dt", dt)
+        if self.dt < 1e-6:  # the attention scheduler counts frames per second in Python ints
+            raise ValueError(f"dt must be at least 1e-6 s, got {dt!r}")
         self.time = 0.0
         self.steps = 0
         self.scene = Scene()
