@@ -24,6 +24,7 @@ NONE, CCD, ACCURATE, DLS = 0, 1, 2, 3
 REACHED, OUT_OF_REACH, LIMITED, MAX_ITERATIONS, OPEN_LOOP = 0, 1, 2, 3, 4
 STATUS_NAMES = ("reached", "out_of_reach", "limited", "max_iterations", "open_loop")
 
+MAX_TARGET_M = 1e6  # m: farther target coordinates are rejected (the arm only points beyond ~0.8 m anyway)
 AT_LIMIT = 1e-9  # rad: a joint this close to a limit counts as "at the limit"
 
 
@@ -584,8 +585,8 @@ def solve_one(
     joint angles ``q`` (7,), the model posture ``q_model`` (7,) and ``info`` = (position error m,
     orientation error rad, iterations, status code).
     """
-    if not (math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2])):
-        info[3] = -1.0  # the caller raises ValueError
+    if not (abs(p[0]) <= MAX_TARGET_M and abs(p[1]) <= MAX_TARGET_M and abs(p[2]) <= MAX_TARGET_M):
+        info[3] = -1.0  # NaN, inf or absurdly far (squares would overflow): the caller raises ValueError
         return
     u_v = np.empty(3)
     f_v = np.empty(3)

@@ -197,8 +197,9 @@ class ReachSolver:
         params = SensorimotorParams() if params is None else params
         key = (side, model, corrector, params, tuple(sorted(kw.items())))
         try:
+            hash(key)
             per_body = _SOLVERS.setdefault(body_model, {})
-        except TypeError:
+        except TypeError:  # unhashable arguments or body: no cache (the constructor validates them)
             return cls(body_model, side, model, corrector, params, **kw)
         s = per_body.get(key)
         if s is None:
@@ -270,7 +271,8 @@ class ReachSolver:
         K.solve_packed(self._cfg, self._max_iter, self._lam, self._code, req, out)
         pos_err, ori_err, iters, status = out[14:18].tolist()
         if status < 0.0:  # the kernel checks finiteness (cheaper than numpy here)
-            raise ValueError(f"p_target_in_shoulder must be finite, got {p_target_in_shoulder!r}")
+            raise ValueError(f"p_target_in_shoulder must be finite and within {K.MAX_TARGET_M:g} m, "
+                             f"got {p_target_in_shoulder!r}")
         # views into the fresh arrays out and req: nothing else holds them
         return ReachResult(
             STATUSES[int(status)], out[0:7], self.joint_names, out[7:14], out[18:21], req[0:3],
@@ -286,6 +288,9 @@ class ReachSolver:
         ``status`` (n,) str, ``p_end_in_shoulder`` (n, 3).
         """
         P = check_finite_array("P_targets_in_shoulder", P_targets_in_shoulder, (-1, 3))
+        if P.size and np.abs(P).max() > K.MAX_TARGET_M:
+            raise ValueError(f"P_targets_in_shoulder must be within {K.MAX_TARGET_M:g} m, got max |coordinate| "
+                             f"{np.abs(P).max():g}")
         n = P.shape[0]
         if Q_start is None:
             QS = np.zeros((n, 7))

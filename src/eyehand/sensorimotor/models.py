@@ -17,6 +17,7 @@ from ..validate import check_choice, check_finite_array, check_nonnegative, chec
 MODELS = ("memory", "visual")
 SIDES = ("right", "left")
 END_POINTS = ("wrist", "fingertip")
+MAX_TARGET_M = 1e6  # m: farther target coordinates are rejected
 
 # Rows: theta, beta, eta, alpha. Columns: constant, R (cm), chi (deg), psi (deg).
 MEMORY_COEFFS = np.array(
@@ -129,6 +130,9 @@ def arm_angles(p_target_in_shoulder, model: str = "visual", side: str = "right",
         ``(theta, beta, eta, alpha)`` in degrees.
     """
     P, single = check_points("p_target_in_shoulder", p_target_in_shoulder)
+    if P.size and np.abs(P).max() > MAX_TARGET_M:  # squares would overflow long before 1e308
+        raise ValueError(f"p_target_in_shoulder must be within {MAX_TARGET_M:g} m of the shoulder, "
+                         f"got max |coordinate| {np.abs(P).max():g}")
     C = coefficients(model)
     check_choice("side", side, SIDES)
     k = check_positive("distance_scale", distance_scale)
