@@ -15,6 +15,8 @@ CAPSULE_COUNT = (8, 4)
 """Capsule tessellation (around, per hemisphere): 64 triangles."""
 CYLINDER_SECTIONS = 12
 SPHERE_SUBDIVISIONS = 1  # icosphere, 80 triangles
+MAX_EXTENT_M = 1e6
+"""Largest vertex coordinate of an object in its own frame, m (a bound against overflow)."""
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,9 @@ def tessellation_from_arrays(vertices, faces, what: str = "mesh", mesh=None) -> 
                          f"{F.dtype} {F.shape}")
     if F.min() < 0 or F.max() >= len(V):
         raise ValueError(f"{what} is degenerate: face index out of range 0..{len(V) - 1}")
+    if np.abs(V).max() > MAX_EXTENT_M:  # beyond this, areas and bounding radii overflow
+        raise ValueError(f"{what} is too large: a vertex coordinate is {np.abs(V).max():g} m "
+                         f"(at most {MAX_EXTENT_M:g} m from the object origin)")
     area = 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
     keep = area > 1e-14
     if not np.any(keep):
