@@ -19,7 +19,7 @@ def check_finite_array(name: str, value, shape: tuple | None = None) -> np.ndarr
     """Float64 array of the given shape (``-1`` for any length, ``None`` for any shape), all finite."""
     try:
         arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: an int beyond float range
         raise ValueError(f"{name} must be numeric, got {_show(value)}") from exc
     if shape is not None:
         ok = arr.ndim == len(shape) and all(s == -1 or s == n for s, n in zip(shape, arr.shape))
@@ -48,7 +48,7 @@ def check_points(name: str, value) -> tuple[np.ndarray, bool]:
 def check_positive(name: str, value) -> float:
     try:
         v = float(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"{name} must be a positive number, got {_show(value)}") from exc
     if not np.isfinite(v) or v <= 0.0:
         raise ValueError(f"{name} must be a positive finite number, got {_show(value)}")
@@ -58,7 +58,7 @@ def check_positive(name: str, value) -> float:
 def check_nonnegative(name: str, value) -> float:
     try:
         v = float(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"{name} must be a non-negative number, got {_show(value)}") from exc
     if not np.isfinite(v) or v < 0.0:
         raise ValueError(f"{name} must be a non-negative finite number, got {_show(value)}")
@@ -67,7 +67,11 @@ def check_nonnegative(name: str, value) -> float:
 
 def check_choice(name: str, value, choices: Iterable[str]) -> str:
     choices = tuple(choices)
-    if value not in choices:
+    try:
+        ok = value in choices
+    except (TypeError, ValueError):  # e.g. an array, whose == is elementwise
+        ok = False
+    if not ok:
         raise ValueError(f"{name} must be one of {choices}, got {_show(value)}")
     return value
 
