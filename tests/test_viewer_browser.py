@@ -24,7 +24,6 @@ ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--d
         # two tabs at once: keep the one behind from being throttled (its DOM would lag)
         "--disable-background-timer-throttling", "--disable-renderer-backgrounding",
         "--disable-backgrounding-occluded-windows"]
-ACTIVE = re.compile(r"phase: (look|visual_reach|correction)")
 
 
 def _sim_time(page) -> float:
@@ -91,18 +90,24 @@ def test_browser_shows_the_scene_and_drives_a_reach(viewer, tmp_path):
             other.get_by_text(re.compile(r"alice phase: idle")).wait_for(timeout=60_000)
 
             page.bring_to_front()
+            # pause, ask for the reach, step one tick: the first phase stays on the page until resumed
+            page.get_by_text("Paused", exact=True).click()
+            page.get_by_text(re.compile(r"t = [0-9.]+ s of 3 s, paused")).wait_for(timeout=20_000)
             page.get_by_role("button", name="Reach for object").click()
+            page.get_by_text("alice: reach for glass").wait_for(timeout=20_000)
+            page.get_by_role("button", name="Step one tick").click()
             try:
-                page.get_by_text(ACTIVE).wait_for(timeout=20_000)
+                page.get_by_text(re.compile(r"alice phase: look, status: running, target: glass")).wait_for(timeout=20_000)
             except sync_api.TimeoutError:  # pragma: no cover - say what the page showed instead
                 pytest.fail("no reach phase in the page:\n" + page.locator("body").inner_text()[:800]
                             + "\n--- viewer output:\n" + "".join(proc.output)[-2000:])
-            text = page.locator("body").inner_text()
-            assert "target: glass" in text and "alice: reach for glass" in text
-            # both pages show the request's phases as they are entered (look first: the glass is in view)
+            other.get_by_text(re.compile(r"alice phase: look, status: running")).wait_for(timeout=20_000)
+            page.get_by_text("Paused", exact=True).click()  # resume: the reach runs to its end
             for pg in (page, other):
                 pg.get_by_text(re.compile(r"alice reach glass \(right hand\) at [0-9.]+ s: look [0-9.]+ > "
-                                          r"visual_reach")).wait_for(timeout=20_000)
+                                          r"visual_reach [0-9.]+ > correction [0-9.]+ > done [0-9.]+ = reached"
+                                          )).wait_for(timeout=30_000)
+            assert re.search(r"running x1\.0", page.locator("body").inner_text())
 
             page.close()  # one browser leaves mid-run
             t0 = _sim_time(other)
@@ -110,7 +115,6 @@ def test_browser_shows_the_scene_and_drives_a_reach(viewer, tmp_path):
             t1 = _sim_time(other)
             assert t1 > t0 + 1.0  # the simulation runs on, in real time, for the one still there
             assert proc.poll() is None
-            other.get_by_text(re.compile(r"status: reached")).wait_for(timeout=20_000)
         finally:
             browser.close()
     assert proc.poll() is None
