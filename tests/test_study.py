@@ -129,6 +129,16 @@ def test_bad_arguments_name_the_value():
         run_study("pointing", trials=1, options=SMALL, workers=0)
     with pytest.raises(ValueError, match="address 'x:1' is only used with executor 'ray'"):
         run_study("pointing", trials=1, options=SMALL, address="x:1")
+    with pytest.raises(ValueError, match="address must look like"):
+        run_study("pointing", trials=1, options=SMALL, executor="ray", address="nonsense")
+
+
+def test_unreachable_ray_cluster_fails_fast_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert cli_main(["study", "pointing", "--trials", "1", "--executor", "ray", "--address", "127.0.0.1:1",
+                     "--out", str(out)]) == 2
+    assert "cannot reach the Ray cluster at '127.0.0.1:1'" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_crowd_study_per_agent_outcomes():

@@ -1,4 +1,4 @@
-"""The ``crowd`` study: the bar-crowd scene over sizes and seeds, per-agent outcomes.
+"""The crowd study: the bar-crowd scene over sizes and seeds, per-agent outcomes.
 
 One trial is one run of ``bar-crowd`` (``eyehand.scenarios.crowd_scenario(n_agents, seed)``): each
 seated agent reaches for its own glass at a random time. Rows are per agent: the status of its

@@ -41,6 +41,7 @@ DEFAULTS = {
     "azimuth_range_deg": (-30.0, 60.0),
     "elevation_range_deg": (-40.0, 30.0),
     "target_radius_m": 0.01,
+    "end_point": "fingertip",
     "eye_pixels": 256,
     "fixation_s": 0.8,
     "dt": 1.0 / 60.0,
@@ -53,7 +54,8 @@ HUMAN = {
                          "Soechting & Flanders 1989: up to about 15 cm",
     "direction_error_deg": "about 3.5 deg (method.md, fingertip); humans: much smaller than distance errors; criterion < 5 deg",
     "slope": "< 1: overshoot near, undershoot far (Heath et al. 2007)",
-    "elongation": "> 1: elongated along the line of sight (McIntyre et al. 1997/1998, ratio about 2-3)",
+    "elongation": "> 1: elongated along the line of sight (McIntyre et al. 1997/1998; eyehand's memory model "
+                  "takes their ratio as about 2-3)",
     "scatter_growth": "grows with delay 0.5 -> 5 -> 8 s (McIntyre et al. 1997/1998)",
     "visual_error_mm": "<= 1 mm: visual model + correction, at the solver tolerance (method.md target 2)",
 }
@@ -124,7 +126,7 @@ def run_trial(spec) -> list[dict]:
     from ..world import World
 
     p = spec.params
-    fingertip = SensorimotorParams(end_point="fingertip")
+    end_point = SensorimotorParams(end_point=p["end_point"])  # the human comparison points with the finger
     px = int(p["eye_pixels"])
     world = World(seed=spec.seed, dt=float(p["dt"]), record=False, camera=Camera(width=px, height=px))
     agent = world.add_agent("subject", posture_name=p["posture"], attention="active")
@@ -161,7 +163,7 @@ def run_trial(spec) -> list[dict]:
     w2sh = invert(sh2w)
     eye_distance = float(np.linalg.norm(p_target_in_world - eye))
     los_in_sh = sh2w[:3, :3].T @ ((p_target_in_world - eye) / eye_distance)
-    visual = ReachSolver(agent.model, "right", "visual", "ccd", fingertip)
+    visual = ReachSolver(agent.model, "right", "visual", "ccd", end_point)
     p_aim_in_sh = apply(w2sh, p_seen_in_world)
     res = visual.solve(p_aim_in_sh)
     rows.append(_row(spec, "visual", 0.0, 0.0, 0, p_target_in_sh, p_aim_in_sh, res.p_end_in_shoulder, los_in_sh,
@@ -174,7 +176,7 @@ def run_trial(spec) -> list[dict]:
     world.remove_object("target")
     agent.attention = "passive"
     t_hide = world.time
-    memory = ReachSolver(agent.model, "right", "memory", None, fingertip)
+    memory = ReachSolver(agent.model, "right", "memory", None, end_point)
     for delay in sorted(float(d) for d in p["delays_s"]):
         world.run(max(t_hide + delay - world.time, 0.0))
         t = world.time
@@ -358,7 +360,7 @@ def report(summary: dict) -> str:
         lines.append("")
         if res["visual"]:
             v = res["visual"]
-            lines += [f"Visual reaches (target in view, visual model + CCD, fingertip): {v['n_reaches']}, "
+            lines += [f"Visual reaches (target in view, visual model + CCD): {v['n_reaches']}, "
                       f"reached {100 * v['reached_share']:.0f}%; error to the perceived target mean "
                       f"{v['mean_solver_error_mm']:.3f} mm, max {v['max_solver_error_mm']:.3f} mm "
                       f"({HUMAN['visual_error_mm']}); to the true centre mean {v['mean_error_to_true_target_mm']:.2f} mm, "
@@ -395,7 +397,7 @@ def plots(rows: list[dict], summary: dict, folder, save) -> list[str]:
         ax.plot(lim, lim, "k--", lw=1, label="reached = target")
         ax.set_xlabel("target distance from the shoulder (cm)")
         ax.set_ylabel("reached distance (cm)")
-        ax.set_title(f"{posture}: overshoot near, undershoot far (Heath 2007)")
+        ax.set_title(f"{posture}: distance compressed, slope < 1\n(Heath 2007: overshoot near, undershoot far)")
         ax.legend(fontsize=8)
         fig.tight_layout()
         names.append(save(fig, folder / f"pointing_{posture}_distance.png"))

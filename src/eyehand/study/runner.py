@@ -175,32 +175,33 @@ def run_local(specs, workers: int, progress=None) -> StudyRun:
     inflight = {}
     try:
         while queue or inflight:
-            while queue and len(inflight) < workers:
+            broken = False
+            while queue and len(inflight) < workers and not broken:
                 tid = queue.pop()
                 book.started(tid)
                 try:
                     inflight[pool.submit(execute_trial, book.specs[tid])] = tid
-                except BrokenProcessPool:
+                except BrokenProcessPool:  # broke before we saw a result: not this trial's attempt
                     book.attempts[tid] -= 1
                     queue.append(tid)
-                    break
-            done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
-            broken = False
-            for fut in done:
-                tid = inflight.pop(fut)
-                try:
-                    out, err = fut.result(), None
-                except BrokenProcessPool:
-                    out, err, broken = None, "worker process died (BrokenProcessPool)", True
-                except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
-                    out, err = None, f"{type(exc).__name__}: {exc}"
-                if book.outcome(tid, out, err):
-                    queue.append(tid)
-                if progress is not None:
-                    progress(book.n_done)
+                    broken = True
+            if not broken:
+                done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+                for fut in done:
+                    tid = inflight.pop(fut)
+                    try:
+                        out, err = fut.result(), None
+                    except BrokenProcessPool:
+                        out, err, broken = None, "worker process died (BrokenProcessPool)", True
+                    except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
+                        out, err = None, f"{type(exc).__name__}: {exc}"
+                    if book.outcome(tid, out, err):
+                        queue.append(tid)
+                    if progress is not None:
+                        progress(book.n_done)
             if broken:
                 # the pool cannot say which worker died: every trial in flight lost its attempt
-                for fut, tid in list(inflight.items()):
+                for tid in list(inflight.values()):
                     if book.outcome(tid, None, "worker process died (BrokenProcessPool)"):
                         queue.append(tid)
                     if progress is not None:
@@ -225,10 +226,16 @@ def run_ray(specs, workers: int | None = None, address: str | None = None, progr
     t0 = time.perf_counter()
     started = False
     if not ray.is_initialized():
+        if address is not None:
+            check_reachable(address)
         kw = {"include_dashboard": False, "log_to_driver": False}
         if address is None and workers is not None:
             kw["num_cpus"] = int(workers)
-        ray.init(address=address, **kw)
+        try:
+            ray.init(address=address, **kw)
+        except Exception as exc:  # noqa: BLE001 - ConnectionError, bad address, version mismatch
+            where = f"the Ray cluster at {address!r}" if address else "a local Ray instance"
+            raise RuntimeError(f"cannot start or reach {where}: {type(exc).__name__}: {exc}") from None
         started = True
     try:
         n_cpus = int(ray.cluster_resources().get("CPU", 0)) or 1
@@ -262,6 +269,26 @@ def run_ray(specs, workers: int | None = None, address: str | None = None, progr
             ray.shutdown()
 
 
+def check_reachable(address: str, timeout: float = 5.0) -> None:
+    """Fail fast (``RuntimeError`` naming the address) when a Ray address ``host:port`` or
+    ``ray://host:port`` does not accept a TCP connection; Ray itself would retry for minutes.
+    ``"auto"`` and ``"local"`` are left to Ray."""
+    import socket
+
+    if not isinstance(address, str) or not address:
+        raise ValueError(f"address must be a non-empty string such as 'ray://host:10001' or 'host:6379', got {address!r}")
+    if address in ("auto", "local"):
+        return
+    hostport = address.split("://", 1)[-1].rstrip("/")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        raise ValueError(f"address must look like 'ray://host:10001' or 'host:6379', got {address!r}")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise RuntimeError(f"cannot reach the Ray cluster at {address!r}: {exc}") from None
+
+
 def run_trials(specs, executor: str = "local", workers: int | None = None, address: str | None = None,
                progress: bool = False, label: str = "trials") -> StudyRun:
     """Run every spec on ``executor`` ("local" or "ray"); see the module docstring.
@@ -287,6 +314,8 @@ def run_trials(specs, executor: str = "local", workers: int | None = None, addre
     specs = list(specs)
     if not specs:
         raise ValueError("a study needs at least one trial")
+    if address is not None:
+        check_reachable(address)  # before the progress bar: a bad address is an argument error
     bar = _Progress(len(specs), label) if progress else None
     try:
         if executor == "local":
