@@ -129,6 +129,12 @@ def test_bad_arguments_name_the_value():
         run_study("pointing", trials=1, options=SMALL, workers=0)
     with pytest.raises(ValueError, match="address 'x:1' is only used with executor 'ray'"):
         run_study("pointing", trials=1, options=SMALL, address="x:1")
+    with pytest.raises(ValueError, match="repeats must be an integer >= 2, got 1"):
+        run_study("pointing", trials=1, options={"repeats": 1})
+    with pytest.raises(ValueError, match="posture must be one of .*, got 'lying'"):
+        run_study("pointing", trials=1, options={"postures": ("lying",)})
+    with pytest.raises(ValueError, match="crowd sizes must be positive integers, got 0"):
+        run_study("crowd", trials=1, options={"sizes": (0,)})
     with pytest.raises(ValueError, match="address must look like"):
         run_study("pointing", trials=1, options=SMALL, executor="ray", address="nonsense")
 

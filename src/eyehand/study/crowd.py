@@ -20,6 +20,10 @@ def make_specs(n_trials: int, options: dict) -> list:
 
     opts = dict(DEFAULTS)
     opts.update({k: v for k, v in options.items() if k in DEFAULTS})
+    if opts["duration_s"] is not None:
+        from ..validate import check_nonnegative
+
+        check_nonnegative("duration_s", opts["duration_s"])
     specs = []
     for n in opts["sizes"]:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:

@@ -67,6 +67,7 @@ def make_specs(n_trials: int, options: dict) -> list:
 
     opts = dict(DEFAULTS)
     opts.update({k: v for k, v in options.items() if k in DEFAULTS})
+    _check_options(opts)
     specs = []
     for posture in opts["postures"]:
         for seed in range(n_trials):
@@ -74,6 +75,37 @@ def make_specs(n_trials: int, options: dict) -> list:
             params["posture"] = posture
             specs.append(TrialSpec(study=NAME, trial_id=len(specs), seed=seed, params=params))
     return specs
+
+
+def _check_options(o: dict) -> None:
+    """ValueError naming the bad option value."""
+    from ..sensorimotor.models import END_POINTS
+    from ..validate import check_choice, check_finite_array, check_nonnegative, check_positive
+
+    postures = tuple(o["postures"])
+    if not postures:
+        raise ValueError("postures must name at least one posture ('seated', 'standing')")
+    for p in postures:
+        check_choice("posture", p, ("seated", "standing"))
+    delays = check_finite_array("delays_s", o["delays_s"])
+    if delays.ndim != 1 or delays.size == 0:
+        raise ValueError(f"delays_s must be a non-empty list of seconds, got {o['delays_s']!r}")
+    for d in delays:
+        check_nonnegative("delay", d)
+    for key in ("repeats", "eye_pixels"):
+        v = o[key]
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (2 if key == "repeats" else 16):
+            raise ValueError(f"{key} must be an integer >= {2 if key == 'repeats' else 16}, got {v!r}")
+    for key in ("distance_range_m", "azimuth_range_deg", "elevation_range_deg"):
+        lo, hi = check_finite_array(key, o[key], (2,))
+        if not lo < hi:
+            raise ValueError(f"{key} must be (low, high) with low < high, got {o[key]!r}")
+    if o["distance_range_m"][0] <= 0:
+        raise ValueError(f"distance_range_m must be positive, got {o['distance_range_m']!r}")
+    check_positive("target_radius_m", o["target_radius_m"])
+    check_nonnegative("fixation_s", o["fixation_s"])
+    check_positive("dt", o["dt"])
+    check_choice("end_point", o["end_point"], END_POINTS)
 
 
 def _draw_target(seed: int, p: dict) -> tuple[float, float, float]:
