@@ -49,10 +49,23 @@ def _cmd_bench(args) -> int:
         kwargs["n_frames"] = args.frames
     if getattr(args, "sizes", None):
         kwargs["sizes"] = tuple(int(x) for x in args.sizes.split(","))
-    result = mod.run(**kwargs)
     if args.json:
+        # peers print banners from C (pybullet's "build time"): keep stdout for the one JSON object
+        import os
+
+        sys.stdout.flush()
+        saved = os.dup(1)
+        os.dup2(2, 1)
+        try:
+            result = mod.run(**kwargs)
+        finally:
+            sys.stdout.flush()
+            os.dup2(saved, 1)
+            os.close(saved)
         print(json.dumps(result, indent=None, sort_keys=True, default=float))
-    elif hasattr(mod, "print_table"):
+        return 0
+    result = mod.run(**kwargs)
+    if hasattr(mod, "print_table"):
         mod.print_table(result)
     elif hasattr(mod, "format_table"):
         print(mod.format_table(result))

@@ -67,7 +67,8 @@ class Scene:
         self._names: dict[str, int] = {}
         self._order: list[int] = []  # slot -> id
         self._slot: dict[int, int] = {}
-        self._poses = np.zeros((0, 4, 4))
+        self._pose_buf = np.zeros((16, 4, 4))  # capacity doubles: adding n objects is O(n)
+        self._poses = self._pose_buf[:0]
         self._slot_lut = np.full(1, -1, dtype=np.int64)  # id -> slot for batch updates
         self._packed: dict | None = None
         self.geometry_version = 0
@@ -105,7 +106,13 @@ class Scene:
         self._names[nm] = oid
         self._slot[oid] = len(self._order)
         self._order.append(oid)
-        self._poses = np.concatenate([self._poses, T[None]], axis=0)
+        n = len(self._poses)
+        if n == len(self._pose_buf):
+            buf = np.zeros((2 * n, 4, 4))
+            buf[:n] = self._poses
+            self._pose_buf = buf
+        self._pose_buf[n] = T
+        self._poses = self._pose_buf[: n + 1]
         self._changed()
         return oid
 
@@ -154,7 +161,9 @@ class Scene:
         del self._names[obj.name]
         slot = self._slot.pop(oid)
         self._order.pop(slot)
-        self._poses = np.delete(self._poses, slot, axis=0)
+        n = len(self._poses)
+        self._pose_buf[slot:n - 1] = self._pose_buf[slot + 1:n]
+        self._poses = self._pose_buf[: n - 1]
         self._slot = {i: s for s, i in enumerate(self._order)}
         self._changed()
 

@@ -118,13 +118,33 @@ def cylinder(radius: float, height: float) -> Tessellation:
                          "cylinder")
 
 
-def capsule(p0, p1, radius: float) -> Tessellation:
-    """Capsule from ``p0`` to ``p1`` (object frame, metres; the segment's end centres)."""
-    import trimesh
+_CAPSULE_CACHE: dict = {}
+_CAPSULE_CACHE_MAX = 4096
 
+
+def capsule(p0, p1, radius: float) -> Tessellation:
+    """Capsule from ``p0`` to ``p1`` (object frame, metres; the segment's end centres).
+
+    Tessellations are cached by their exact parameters (read-only arrays, shared): every agent
+    of a crowd has the same fifteen segment capsules.
+    """
     a = check_point("p0", p0)
     b = check_point("p1", p1)
     r = check_positive("radius", radius)
+    key = (tuple(a.tolist()), tuple(b.tolist()), r)
+    t = _CAPSULE_CACHE.get(key)
+    if t is None:
+        t = _capsule(a, b, r)
+        for arr in (t.vertices, t.faces, t.center):
+            arr.setflags(write=False)
+        if len(_CAPSULE_CACHE) < _CAPSULE_CACHE_MAX:
+            _CAPSULE_CACHE[key] = t
+    return t
+
+
+def _capsule(a, b, r) -> Tessellation:
+    import trimesh
+
     d = b - a
     length = float(np.linalg.norm(d))
     m = trimesh.creation.capsule(height=length, radius=r, count=list(CAPSULE_COUNT))
