@@ -84,7 +84,7 @@ def eye2world(model: BodyModel, frames2world: np.ndarray) -> np.ndarray:
     l = frames2world[model.segments["eye_l"]]
     T = r.copy()
     T[:3, 3] = 0.5 * (r[:3, 3] + l[:3, 3])
-    if not np.allclose(r[:3, :3], l[:3, :3], atol=1e-9):
+    if np.abs(r[:3, :3] - l[:3, :3]).max() > 1e-9:
         # vergence or unequal eye angles: average the rotations and re-orthonormalise
         M = r[:3, :3] + l[:3, :3]
         U, _, Vt = np.linalg.svd(M)

@@ -126,6 +126,7 @@ class IconicMemory:
         self._last_look: float | None = None
         self._n = 0
         self._row: dict[int, int] = {}
+        self._lut = np.full(64, -1, dtype=np.int64)  # id -> row, the vectorised twin of _row
         self._alloc(16)
 
     # ---------------------------------------------------------------- storage
@@ -160,6 +161,8 @@ class IconicMemory:
             arr[:m] = arr[: self._n][keep]
         self._n = m
         self._row = {int(i): r for r, i in enumerate(self._ids[:m])}
+        self._lut[:] = -1
+        self._lut[self._ids[:m]] = np.arange(m)
 
     def __len__(self) -> int:
         return self._n
@@ -269,7 +272,12 @@ class IconicMemory:
         R = self._view2anchor[:3, :3]
         P_anchor = apply(self._view2anchor, P_view)
         U_anchor = (P_view / sph[:, :1]) @ R.T
-        rows = np.fromiter((self._row.get(int(i), -1) for i in ids), dtype=np.int64, count=k)
+        top = int(ids.max())
+        if top >= len(self._lut):
+            lut = np.full(max(2 * len(self._lut), top + 1), -1, dtype=np.int64)
+            lut[: len(self._lut)] = self._lut
+            self._lut = lut
+        rows = self._lut[ids]
         old = rows >= 0
 
         if old.any():
@@ -301,6 +309,7 @@ class IconicMemory:
             rows[new] = r_new
             self._ids[r_new] = ids[new]
             self._P_ref[r_new] = P_anchor[new]
+            self._lut[ids[new]] = r_new
             for oid, rr in zip(ids[new].tolist(), r_new.tolist()):
                 self._row[oid] = rr
                 events.append(self._event(t, EventKind.FIRST_SEEN, oid))
