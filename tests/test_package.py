@@ -34,3 +34,15 @@ def test_readme_tour_runs(tmp_path):
     out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, check=True, timeout=300)
     status, phases = json.loads(out.stdout.strip().splitlines()[-1])
     assert status == "reached" and phases == ["look", "visual_reach", "correction", "done"]
+
+
+def test_examples_run():
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parent.parent / "examples"
+    scripts = sorted(folder.glob("[0-9][0-9]_*.py"))
+    assert len(scripts) >= 3
+    for s in scripts:
+        out = subprocess.run([sys.executable, str(s)], capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, (s.name, out.stderr[-2000:])
+        assert out.stdout.strip(), s.name
