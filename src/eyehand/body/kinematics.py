@@ -12,37 +12,45 @@ from ..validate import check_finite_array, check_transform
 from .model import SIDES, BodyModel, check_q
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, inline="always")
+def compose_revolute(P, origin, axis, q, C):
+    """``C = P @ Trans(origin) @ Rot(axis, q)``: the frame after one revolute joint (4, 4).
+
+    ``P`` is the parent frame, ``origin`` (3,) the joint position and ``axis`` (3,) its unit axis,
+    both in ``P``. Shared by the body FK and the arm-chain kernels of ``eyehand.reach``.
+    """
+    ax, ay, az = axis[0], axis[1], axis[2]
+    c = np.cos(q)
+    s = np.sin(q)
+    t = 1.0 - c
+    # Rodrigues rotation matrix of the joint
+    r00 = c + ax * ax * t
+    r01 = ax * ay * t - az * s
+    r02 = ax * az * t + ay * s
+    r10 = ay * ax * t + az * s
+    r11 = c + ay * ay * t
+    r12 = ay * az * t - ax * s
+    r20 = az * ax * t - ay * s
+    r21 = az * ay * t + ax * s
+    r22 = c + az * az * t
+    ox, oy, oz = origin[0], origin[1], origin[2]
+    for i in range(3):
+        p0, p1, p2 = P[i, 0], P[i, 1], P[i, 2]
+        C[i, 0] = p0 * r00 + p1 * r10 + p2 * r20
+        C[i, 1] = p0 * r01 + p1 * r11 + p2 * r21
+        C[i, 2] = p0 * r02 + p1 * r12 + p2 * r22
+        C[i, 3] = p0 * ox + p1 * oy + p2 * oz + P[i, 3]
+    C[3, 0] = 0.0
+    C[3, 1] = 0.0
+    C[3, 2] = 0.0
+    C[3, 3] = 1.0
+
+
+@numba.njit(cache=True)
 def _fk_kernel(parent, origin, axis, q, root2world, out):
     out[0] = root2world
     for j in range(q.shape[0]):
-        P = out[parent[j]]
-        ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
-        c = np.cos(q[j])
-        s = np.sin(q[j])
-        t = 1.0 - c
-        # Rodrigues rotation matrix of the joint
-        r00 = c + ax * ax * t
-        r01 = ax * ay * t - az * s
-        r02 = ax * az * t + ay * s
-        r10 = ay * ax * t + az * s
-        r11 = c + ay * ay * t
-        r12 = ay * az * t - ax * s
-        r20 = az * ax * t - ay * s
-        r21 = az * ay * t + ax * s
-        r22 = c + az * az * t
-        ox, oy, oz = origin[j, 0], origin[j, 1], origin[j, 2]
-        C = out[j + 1]
-        for i in range(3):
-            p0, p1, p2 = P[i, 0], P[i, 1], P[i, 2]
-            C[i, 0] = p0 * r00 + p1 * r10 + p2 * r20
-            C[i, 1] = p0 * r01 + p1 * r11 + p2 * r21
-            C[i, 2] = p0 * r02 + p1 * r12 + p2 * r22
-            C[i, 3] = p0 * ox + p1 * oy + p2 * oz + P[i, 3]
-        C[3, 0] = 0.0
-        C[3, 1] = 0.0
-        C[3, 2] = 0.0
-        C[3, 3] = 1.0
+        compose_revolute(out[parent[j]], origin[j], axis[j], q[j], out[j + 1])
 
 
 @numba.njit(cache=True)

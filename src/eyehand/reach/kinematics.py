@@ -11,6 +11,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..body.kinematics import compose_revolute
 from ..validate import check_choice, check_finite_array
 
 END_POINTS = ("wrist", "fingertip")
@@ -23,32 +24,7 @@ def arm_fk_kernel(origins, axes, q, out):
         for j in range(4):
             out[0, i, j] = 1.0 if i == j else 0.0
     for k in range(q.shape[0]):
-        P = out[k]
-        C = out[k + 1]
-        ax, ay, az = axes[k, 0], axes[k, 1], axes[k, 2]
-        c = np.cos(q[k])
-        s = np.sin(q[k])
-        t = 1.0 - c
-        r00 = c + ax * ax * t
-        r01 = ax * ay * t - az * s
-        r02 = ax * az * t + ay * s
-        r10 = ay * ax * t + az * s
-        r11 = c + ay * ay * t
-        r12 = ay * az * t - ax * s
-        r20 = az * ax * t - ay * s
-        r21 = az * ay * t + ax * s
-        r22 = c + az * az * t
-        ox, oy, oz = origins[k, 0], origins[k, 1], origins[k, 2]
-        for i in range(3):
-            p0, p1, p2 = P[i, 0], P[i, 1], P[i, 2]
-            C[i, 0] = p0 * r00 + p1 * r10 + p2 * r20
-            C[i, 1] = p0 * r01 + p1 * r11 + p2 * r21
-            C[i, 2] = p0 * r02 + p1 * r12 + p2 * r22
-            C[i, 3] = p0 * ox + p1 * oy + p2 * oz + P[i, 3]
-        C[3, 0] = 0.0
-        C[3, 1] = 0.0
-        C[3, 2] = 0.0
-        C[3, 3] = 1.0
+        compose_revolute(out[k], origins[k], axes[k], q[k], out[k + 1])
 
 
 @numba.njit(cache=True)
