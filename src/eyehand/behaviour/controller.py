@@ -199,6 +199,14 @@ class ReachController:
                 self._start_search(t)
             return
         ph = r.phase
+        if ph in (Phase.LOOK, Phase.VISUAL_REACH, Phase.CORRECTION):
+            b = a.memory.believed(r.target_id)
+            if b is not None and b.visibility == Visibility.ABSENT:
+                # seen gone from where it was (taken, or moved out of view) mid-reach: as rule 2
+                r.notes.append("expected_but_absent")
+                self._unlean(t)
+                self._start_retract(t, then="search")
+                return
         if ph == Phase.LOOK:
             if t >= self._t_phase + self.p.hand_delay - 1e-9:
                 self._start_visual(t)
