@@ -178,7 +178,9 @@ def test_remembered_target_that_moved_behind_the_agent():
     w.move_object("glass", (0.1, -0.6, 0.9))
     req = a.reach("glass")
     end_request(w, req)
-    assert req.status in (Status.NOT_FOUND, Status.REACHED, Status.OUT_OF_REACH)
+    # its last percept (before the move) still shows it: look; the next one shows the place empty
+    assert req.status == Status.NOT_FOUND and "expected_but_absent" in req.notes
+    assert req.phases()[-3:] == ["retract", "search", "done"]
 
 
 # ---------------------------------------------------------------- requests: twice, cancelled, target removed
@@ -220,10 +222,25 @@ def test_target_removed_mid_visual_reach_ends_the_request(phase):
     w.remove_object("glass")
     run_checked(w, 0.5)
     end_request(w, req)
+    # the place is seen empty: not "reached" where the glass was (it was, before the fix)
+    assert req.status == Status.NOT_FOUND and "expected_but_absent" in req.notes, (req.status, req.phases())
+    assert req.phases()[-3:] == ["retract", "search", "done"]
     assert req.final_error is None  # nothing left to measure the hand against
     again = a.reach("glass")  # a removed object can still be asked for: it is simply not found
     end_request(w, again)
-    assert again.status in (Status.NOT_FOUND, Status.REACHED)
+    assert again.status == Status.NOT_FOUND
+
+
+def test_target_moved_out_of_view_mid_visual_reach_is_not_reported_reached():
+    w, a = bar()
+    run_checked(w, 0.5)
+    req = a.reach("glass")
+    assert w.run_until(lambda _: req.phase == Phase.VISUAL_REACH, timeout=3.0)
+    w.move_object("glass", (0.1, -0.6, 0.9))  # behind her
+    end_request(w, req)
+    assert req.final_error > 0.5  # the hand is far from the glass ...
+    assert req.status == Status.NOT_FOUND  # ... so the request must not say "reached"
+    assert "expected_but_absent" in req.notes
 
 
 def test_target_removed_mid_memory_reach_ends_the_request():
@@ -245,6 +262,6 @@ def test_target_removed_before_the_request_starts():
     w.remove_object("glass")
     req = a.reach("glass")
     end_request(w, req)
-    assert req.status in (Status.NOT_FOUND, Status.REACHED)
+    assert req.status == Status.NOT_FOUND
     with pytest.raises(ValueError, match="already removed"):
         w.remove_object("glass")
