@@ -7,6 +7,7 @@ Rules (every decision uses the agent's own percept and memory, never the scene's
    toward the grasp point perceived by an inspection look; from ``correction_start`` of the
    movement time on, ``correction``: a fresh inspection, and a corrective sub-movement when the
    estimate, unless the target's silhouette is cut by something nearer (the approaching hand).
+   Seen gone from its place on the way (``expected_but_absent``): ``retract`` then ``search``.
 2. **Not in view, in memory**: ``memory_reach`` with the memory model (Eq. 1) toward the
    remembered grasp point (drawn from the memory's uncertainty when the model has one), the gaze
    turning to the remembered place at the same time (attention active). Then:
