@@ -9,7 +9,6 @@ valid-but-extreme input gives finite state (no NaN in ``agent.q``, ``root2world`
 from __future__ import annotations
 
 import math
-import re
 import tomllib
 from datetime import timedelta
 
@@ -284,8 +283,6 @@ def test_cli_fuzzed_bad_scenarios_exit_2_and_write_nothing(tmp_path, capsys):
 
     n = 0
     for i, (section, key, value) in enumerate(BAD_SCENARIO_VALUES):
-        if isinstance(value, float) and not math.isfinite(value) and key in ("seed",):
-            continue
         d = _base()
         table = d[section] if section == "world" else d[section][0]
         table[key] = value
@@ -501,8 +498,8 @@ def meshes(draw):
         V = trimesh.creation.box().vertices.copy()
         V[draw(st.integers(0, 7)), draw(st.integers(0, 2))] = draw(st.sampled_from([math.nan, math.inf]))
         return trimesh.Trimesh(V, trimesh.creation.box().faces, process=False)
-    if kind == "index":
-        return trimesh.Trimesh(np.eye(3), [[0, 1, 5]], process=False) if False else (np.eye(3), [[0, 1, 5]])
+    if kind == "index":  # raw arrays: trimesh itself refuses an index out of range
+        return (np.eye(3), np.array([[0, 1, 5]]))
     if kind == "scene":
         return trimesh.Scene()
     scale = {"good": 0.1, "tiny": 1e-9, "huge": 1e5, "flat": 1.0, "duplicate": 1.0}[kind]
@@ -675,7 +672,6 @@ def _camera_property(width, fov, near, far, counter):
         counter.tick("ValueError")
         return
     assert cam.width >= 1 and 0 < cam.near < cam.far
-    scene = eyehand.scene.Scene() if hasattr(eyehand, "scene") else None
     from eyehand.scene import Scene
     from eyehand.transforms import transform
 

@@ -7,7 +7,6 @@ itself is either absent or complete (docs/robustness.md, "Outputs").
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys

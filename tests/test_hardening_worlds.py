@@ -8,7 +8,6 @@ import pytest
 
 import eyehand
 from eyehand.behaviour.phases import Phase, Status
-from eyehand.transforms import transform
 
 TERMINAL = {Status.REACHED, Status.NOT_FOUND, Status.OUT_OF_REACH, Status.CANCELLED}
 
