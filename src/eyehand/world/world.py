@@ -115,6 +115,13 @@ class World:
 
         attention = check_level(kwargs.get("attention", "passive")).value  # before anything is added
         agent = Agent(self, name, **kwargs)
+        for cap in agent.model.capsules:  # every segment name free before any is added
+            seg = f"{name}/{cap.segment}"
+            try:
+                self.scene.by_name(seg)
+            except ValueError:
+                continue
+            raise ValueError(f"object name {seg!r} is taken: agent {name!r} needs it for a body segment")
         ids, frames = [], []
         for cap in agent.model.capsules:
             oid = self.scene.add_capsule(cap.p0, cap.p1, cap.radius, agent.frames2world[cap.frame],
