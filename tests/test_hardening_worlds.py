@@ -125,6 +125,18 @@ def test_object_glued_to_the_eye_is_clipped_at_the_near_plane():
     end_request(w, req)
 
 
+def test_agent_whose_segment_name_is_taken_adds_nothing():
+    w, a = bar()
+    w.add_object("bob/hand_r", "sphere", radius=0.05, position=(3.0, 3.0, 0.5))
+    n = len(w.scene)
+    with pytest.raises(ValueError, match="'bob/hand_r' is taken"):
+        w.add_agent("bob")
+    assert len(w.scene) == n and "bob" not in w.agents  # no orphan body segments (there were 5)
+    req = a.reach("glass")
+    end_request(w, req)
+    assert req.status == Status.REACHED
+
+
 # ---------------------------------------------------------------- two agents in one place
 def test_two_agents_at_the_same_place_both_end_their_reaches():
     w, a = bar()
