@@ -100,6 +100,37 @@ def _tables(data, key, source, text) -> list:
     return v
 
 
+def _check_references(data: dict, text: str, source: str) -> None:
+    """Names used by events must exist, so that a typo fails now and not when the event fires."""
+    from ..attention.levels import AttentionLevel
+    from ..behaviour.phases import Phase
+
+    events = data.get("events", [])
+    objects = {o["name"] for o in data.get("objects", [])} | {e["object"] for e in events if e["do"] == "add"}
+    agents = {a["name"] for a in data.get("agents", [])}
+    known = {"agent": (agents, "agent"), "object": (objects, "object"), "target": (objects, "object"),
+             "hand": (("right", "left"), "hand"), "level": ({lv.value for lv in AttentionLevel}, "attention level")}
+    for i, e in enumerate(events):
+        where = f"{source} [[events]] #{i + 1}"
+        for key, (names, what) in known.items():
+            if key == "object" and e["do"] == "add":
+                continue
+            look = key == "target" and e["do"] == "look"  # an agent, or one of its segments, too
+            allowed = names | agents if look else names
+            if key in e and e[key] not in allowed and not (look and e[key].split("/")[0] in agents):
+                raise ScenarioError(f"{where}: unknown {what} {key} = {e[key]!r}{_line_of(text, key)}; "
+                                    f"known: {', '.join(sorted(allowed)) or '(none)'}")
+        if "when" in e:
+            (kind, arg), = e["when"].items()
+            agent = arg[0] if kind == "phase" else arg
+            if agent not in agents:
+                raise ScenarioError(f"{where}: unknown agent {agent!r} in when = {e['when']!r}{_line_of(text, 'when')}; "
+                                    f"known: {', '.join(sorted(agents)) or '(none)'}")
+            if kind == "phase" and arg[1] not in {ph.value for ph in Phase}:
+                raise ScenarioError(f"{where}: unknown phase {arg[1]!r} in when = {e['when']!r}{_line_of(text, 'when')}; "
+                                    f"known: {', '.join(ph.value for ph in Phase)}")
+
+
 def validate(data: dict, text: str = "", source: str = "scenario") -> dict:
     """Check a scenario dict (as parsed from TOML); returns it. Raises ScenarioError."""
     if not isinstance(data, dict):
@@ -161,6 +192,7 @@ def validate(data: dict, text: str = "", source: str = "scenario") -> dict:
             bad = re.findall(r"key\(s\) ([\w, ]+)|do = '(\w+)'|: (\w+) = ", str(exc))
             key = next((x for t in bad for x in t if x), "")
             raise ScenarioError(f"{exc}{_line_of(text, key.split(',')[0].strip()) if key else ''}") from None
+    _check_references(data, text, source)
     for agent, exp in data.get("expect", {}).items():
         if not isinstance(exp, dict):
             raise ScenarioError(f"{source} [expect.{agent}] must be a table, got {exp!r}")
