@@ -255,6 +255,8 @@ BAD_SCENARIO_VALUES = [
     ("agents", "posture", "lying"), ("agents", "attention", "sleepy"), ("agents", "memory", 3),
     ("events", "at", -1.0), ("events", "at", math.nan), ("events", "do", ["reach"]), ("events", "agent", ["alice"]),
     ("events", "target", 3), ("events", "when", {"phase": 3}),
+    ("events", "target", "glas"), ("events", "agent", "bob"), ("events", "hand", "third"),
+    ("events", "when", {"phase": ["alice", "flying"]}), ("events", "when", {"reach_done": "bob"}),
 ]
 
 
