@@ -215,7 +215,10 @@ def load(name_or_path: str, *, agents: int | None = None, seed: int = 0) -> dict
     if p.suffix == ".toml" or p.exists():
         if not p.is_file():
             raise ScenarioError(f"scenario file {str(p)!r} does not exist")
-        text = p.read_text(encoding="utf-8")
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"scenario file {str(p)!r} cannot be read as UTF-8 text: {exc}") from None
         source = str(p)
     else:
         files = resources.files("eyehand.scenarios").joinpath("builtin")
