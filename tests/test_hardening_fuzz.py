@@ -280,6 +280,14 @@ def test_bad_scenario_file_names_key_and_line(tmp_path):
         load(str(f))
 
 
+@pytest.mark.parametrize("content", [b"\xff\xfe[world]\n", b"[world]\ndt = 0.1\n\x00\n", b"\x80" * 64])
+def test_unreadable_scenario_file_names_the_file(tmp_path, content):
+    f = tmp_path / "bin.toml"
+    f.write_bytes(content)
+    with pytest.raises(ValueError, match="bin.toml"):
+        load(str(f))
+
+
 def test_cli_fuzzed_bad_scenarios_exit_2_and_write_nothing(tmp_path, capsys):
     from eyehand.cli import main
 
