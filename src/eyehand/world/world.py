@@ -60,8 +60,8 @@ class World:
         self._vision = Eyes(renderer, camera)
         if threads is None:
             threads = 2 if (os.cpu_count() or 1) >= 2 and self._vision.kind == "builtin" else 1
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise ValueError(f"threads must be a positive integer, got {threads!r}")
+        if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 64:
+            raise ValueError(f"threads must be an integer in 1..64, got {threads!r}")  # each has its own renderers
         if threads > 1 and self._vision.kind != "builtin":
             raise ValueError(f"threads = {threads} needs the builtin renderer (GL contexts are per thread), "
                              f"got renderer {self._vision.kind!r}")
