@@ -726,6 +726,21 @@ def test_fuzz_world_seed_dt(record_property):
     c.report(record_property, 100)
 
 
+@pytest.mark.parametrize("threads", [0, -1, "2", 1.5, True, 65, 10**6])
+def test_bad_thread_counts_are_value_errors(threads):
+    with pytest.raises(ValueError, match="threads"):  # 10**6 built 10**6 renderers (killed for memory)
+        eyehand.World(threads=threads)
+
+
+@pytest.mark.parametrize("threads", [1, 3])
+def test_thread_counts_run(threads):
+    w = eyehand.World(threads=threads, record=False)
+    for i in range(3):
+        w.add_agent(f"a{i}", position=(2.0 * i, 0.0))
+    w.run(0.5)
+    finite_state(w)
+
+
 BP_FIELDS = ["hand_delay", "corrector", "correction_start", "correction_duration", "retarget_radius", "fitts_a",
              "fitts_b", "min_duration", "retract_duration", "search_azimuths_deg", "search_elevation_deg",
              "fixation_s", "lean_deg", "lean_duration", "palm_offset_fraction", "sample_memory", "attention_reach",
