@@ -16,8 +16,15 @@ def main(argv=None) -> dict:
     from eyehand.bench.crowd import long_run, print_table, run
 
     if args.long is not None:
+        from pathlib import Path
+
+        from eyehand.outputs.atomic import atomic_write_text
+
         res = long_run(100, args.long)
         print(json.dumps({k: v for k, v in res.items() if k != "rss_samples"}, indent=1))
+        # run_all.py puts the latest long run into docs/benchmarks.md
+        atomic_write_text(Path(__file__).resolve().parent.parent / "docs" / "benchmarks-long.json",
+                          json.dumps(res, indent=1))
         return res
 
     res = run(sizes=tuple(int(s) for s in args.sizes.split(",")), seconds=args.seconds)

@@ -23,13 +23,14 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _versions() -> dict:
+    from importlib import metadata
+
     out = {"python": platform.python_version()}
-    for mod in ("eyehand", "numpy", "numba", "moderngl", "pybullet", "mujoco", "ikpy", "viser", "ray"):
+    for dist in ("eyehand", "numpy", "numba", "moderngl", "pybullet", "mujoco", "ikpy", "viser", "ray"):
         try:
-            m = __import__(mod)
-            out[mod] = getattr(m, "__version__", "?")
-        except Exception as exc:  # a peer that is not installed is reported, not hidden
-            out[mod] = f"not available ({type(exc).__name__})"
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:  # a peer that is not installed is reported, not hidden
+            out[dist] = "not installed"
     return out
 
 
@@ -57,7 +58,7 @@ def main(argv=None) -> int:
         ("Reach solve (issue 2)", reach, {"n_targets": 200 if args.quick else 1000}, reach.format_table),
         ("Vision: render + scan per agent frame (issue 3)", vision, {"n_frames": 50 if args.quick else 300}, vision.format_table),
         ("Memory update cost (issue 4)", memory, {"repeats": 50 if args.quick else 300}, memory.table),
-        ("Crowd: bar-crowd in real time (issues 5 and 7)", crowd, {"sizes": (10, 30) if args.quick else (10, 100, 200, 1000)}, None),
+        ("Crowd: bar-crowd in real time (issues 5 and 7)", crowd, {"sizes": (10, 30) if args.quick else (10, 100, 120, 200, 1000)}, None),
     ]
     for title, mod, kw, fmt in plan:
         print(f"== {title}", flush=True)
@@ -72,6 +73,18 @@ def main(argv=None) -> int:
             text = fmt(res)
         print(text, flush=True)
         sections.append(f"## {title}\n\n```\n{text.rstrip()}\n```\n")
+    long_file = ROOT / "docs" / "benchmarks-long.json"
+    if long_file.is_file():
+        lr = json.loads(long_file.read_text())
+        sections.append(
+            "## Long run: memory over 10 simulated minutes (issue 7)\n\n"
+            "`python benchmarks/bench_crowd.py --long 10` (its latest result, kept in docs/benchmarks-long.json):\n\n"
+            "| agents | simulated s | wall s | realtime factor | RSS start MB | RSS end MB | reaches done | reached |\n"
+            "|---|---|---|---|---|---|---|---|\n"
+            f"| {lr['agents']} | {lr['simulated_s']:.0f} | {lr['wall_s']:.0f} | {lr['realtime_factor']:.2f} | "
+            f"{lr['rss_mb_start']:.1f} | {lr['rss_mb_end']:.1f} | {lr['requests_done']} | {lr['reached']} |\n\n"
+            "RSS start is after the first 30 simulated seconds. The long run shared the machine with other jobs, so "
+            "its realtime factor is lower than the crowd table's.\n")
     v = _versions()
     head = [
         "# Benchmarks",
