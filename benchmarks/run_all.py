@@ -14,7 +14,6 @@ import io
 import json
 import os
 import platform
-import subprocess
 import sys
 from contextlib import redirect_stdout
 from pathlib import Path

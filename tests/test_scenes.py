@@ -81,7 +81,6 @@ def test_search_sweeps_90_each_side_with_active_attention():
     data = load("bar-taken")
     w = build_world(data, record=False)
     a = w.agent("alice")
-    from eyehand.body import forward_kinematics
 
     az_rel, levels = [], []
     while w.time < duration(data):

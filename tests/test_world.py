@@ -250,7 +250,7 @@ def test_run_outputs_written(tmp_path):
 
 
 def test_thread_count_does_not_change_the_run():
-    from eyehand.scenarios import build_world, duration, load
+    from eyehand.scenarios import load
 
     data = load("bar-crowd", agents=6, seed=2)
     runs = []

@@ -281,7 +281,7 @@ class ReachController:
             return remembered_grasp_point(p, self._half_width, sh), True
         return g, occluded
 
-    def _solve(self, g_world, model, corrector, t):
+    def _solve(self, g_world, model, corrector):
         """Solve so that the palm point (not the wrist) lands on ``g_world``.
 
         The solvers place the wrist; the palm lies ``d`` further along the hand, in line with the
@@ -305,14 +305,14 @@ class ReachController:
             f = -arm_forward_kinematics(chain, res.q)[7][:3, 2]  # the hand's long axis (palm side of the wrist)
         return res
 
-    def _start_visual(self, t, retarget=False):
+    def _start_visual(self, t):
         a = self.agent
         r = self.active
         g, _ = self._perceived_grasp(t)
         if g is None:  # nothing to aim at after all
             self._start_search(t)
             return
-        res = self._solve(g, "visual", self.p.corrector, t)
+        res = self._solve(g, "visual", self.p.corrector)
         self._goal_world = g
         self._goal_status = res.status
         dist = float(np.linalg.norm(a.hand_point_in_world(r.hand) - g))
@@ -330,7 +330,7 @@ class ReachController:
         g, occluded = self._perceived_grasp(t)
         if g is None or occluded:
             g = self._goal_world
-        res = self._solve(g, "visual", self.p.corrector, t)
+        res = self._solve(g, "visual", self.p.corrector)
         if np.max(np.abs(res.q - self.traj.goal)) < 1e-4:
             return
         self._goal_world = g
@@ -349,7 +349,7 @@ class ReachController:
             if s is not None:
                 p_aim = apply(a.eye2world, np.asarray(s, dtype=float))
         g = remembered_grasp_point(p_aim, self._half_width, a.shoulder_in_world(r.hand))
-        res = self._solve(g, "memory", None, t)
+        res = self._solve(g, "memory", None)
         self._goal_world = g
         self._goal_status = res.status
         self._place_world = p_remembered
@@ -370,7 +370,7 @@ class ReachController:
             p_seen = a.believed_in_world(oid)
             if np.linalg.norm(p_seen - self._place_world) <= self.p.retarget_radius:
                 r.retarget_distance = self._true_error(r)
-                self._start_visual(t, retarget=True)  # keep any lean: the arm is planned from it
+                self._start_visual(t)  # re-target; keep any lean: the arm is planned from it
             else:
                 r.notes.append("moved")
                 self._unlean(t)
@@ -436,7 +436,6 @@ class ReachController:
             self._plan_arm(t, r.hand, a.q_rest[self._arm_idx(r.hand)], self.p.retract_duration)
 
     def _start_search(self, t):
-        a = self.agent
         self._enter(Phase.SEARCH, t)
         self._set_attention("active")
         self._search = {"i": -1, "since": None}

@@ -25,7 +25,6 @@ import numpy as np
 
 from ..validate import check_nonnegative, check_point
 from .camera import Camera
-from .observation import Observation
 from .render import check_eye2world, world2eye_from
 from .scan import DEFAULT_MIN_PIXELS, Scanner, _check_min_pixels, observation_table
 

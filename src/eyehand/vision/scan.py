@@ -20,7 +20,6 @@ import math
 import numba
 import numpy as np
 
-from ..transforms import spherical_from_cartesian
 from .camera import Camera
 from .observation import Observation
 

@@ -14,7 +14,7 @@ from time import perf_counter as _clock
 import numpy as np
 
 from ..scene import Scene
-from ..transforms import heading2world, rot_z, transform
+from ..transforms import rot_z, transform
 from ..validate import check_finite_array, check_nonnegative, check_positive
 from .agent import Agent
 from .script import Script
