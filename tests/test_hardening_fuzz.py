@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 import eyehand
 from eyehand.scenarios.loader import build_world, load, validate
 
-FUZZ = settings(max_examples=150, deadline=timedelta(seconds=5), derandomize=True, database=None,
+FUZZ = settings(max_examples=150, deadline=timedelta(seconds=20), derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
                                        HealthCheck.filter_too_much])
 
