@@ -99,3 +99,58 @@ def test_aims_come_from_memory_with_its_uncertainty(memory_rows):
         assert 0.85 < ratio < 1.15, (delay, ratio)
     # the agent aims at its own (imperfect) percept, never at the truth
     assert all(r["belief_error_mm"] > 0.0 for r in memory_rows)
+
+
+# --- the best-fit arm condition (method.md section 7: upper arm 26.5 cm, forearm 37.9 cm, wrist) ---
+@pytest.fixture(scope="module")
+def best_fit_rows(study):
+    return [r for r in study.rows if r["kind"] == "memory_best_fit"]
+
+
+@pytest.mark.parametrize("delay", ["0.5", "5", "8"])
+def test_best_fit_arm_overshoots_near_undershoots_far(study, delay):
+    # Heath et al. 2007 / method.md: with best-fit lengths the memory model compresses distance
+    # across the workspace: near targets overshot, far ones undershot, direction errors small
+    d = study.summary["results"]["seated"]["best_fit"][delay]
+    assert d["near_signed_distance_error_cm"] > 0.0
+    assert d["far_signed_distance_error_cm"] < 0.0
+    assert d["slope_reached_vs_target_distance"] < 1.0
+    assert 30.0 < d["crossover_distance_cm"] < 65.0  # the bias changes sign inside the workspace
+    assert d["mean_direction_error_deg"] < 5.0
+    # the Winter fingertip condition, at the same aims, does not undershoot far targets
+    assert study.summary["results"]["seated"]["memory"][delay]["far_signed_distance_error_cm"] > 0.0
+
+
+def test_best_fit_straight_ahead_reproduces_method_md():
+    # method.md section 7: +13 cm at 30 cm, -9 cm at 70 cm (straight ahead, shoulder height)
+    from eyehand.study.pointing import straight_ahead_errors
+
+    sa = straight_ahead_errors(0.265, 0.379, "wrist")
+    assert sa["30"][0] == pytest.approx(13.0, abs=1.0)
+    assert sa["70"][0] == pytest.approx(-9.0, abs=1.0)
+    assert all(1.0 < sa[k][1] < 4.5 for k in ("30", "40", "50"))  # method.md: 1.5-3 deg, small
+
+
+def test_best_fit_end_points_equal_the_model_at_the_same_aims(memory_rows, best_fit_rows):
+    # the same memory draws, reached by the best-fit arm: a paired comparison; and an independent
+    # evaluation of Eq. 1 with the best-fit lengths and the wrist gives the same end points
+    assert len(best_fit_rows) == len(memory_rows)
+    key = lambda r: (r["trial_id"], r["delay_s"], r["repeat"])
+    aims = {key(r): (r["aim_x_m"], r["aim_y_m"], r["aim_z_m"]) for r in memory_rows}
+    assert all(aims[key(r)] == (r["aim_x_m"], r["aim_y_m"], r["aim_z_m"]) for r in best_fit_rows)
+    assert {(r["upper_arm_m"], r["forearm_m"], r["end_point"]) for r in best_fit_rows} == {(0.265, 0.379, "wrist")}
+    A = np.array([[r["aim_x_m"], r["aim_y_m"], r["aim_z_m"]] for r in best_fit_rows])
+    E = np.array([[r["end_x_m"], r["end_y_m"], r["end_z_m"]] for r in best_fit_rows])
+    np.testing.assert_allclose(E, model_end_point(A, "memory", "right", 0.265, 0.379), atol=1e-9)
+
+
+def test_best_fit_options_checked():
+    from eyehand.study.pointing import make_specs, run_trial
+
+    for bad in ((0.265,), (0.265, 0.05), (0.9, 0.379), ("a", 0.379)):
+        with pytest.raises(ValueError, match="arm|best_fit_lengths_m"):
+            make_specs(1, {"best_fit_lengths_m": bad})
+    with pytest.raises(ValueError, match="best_fit_arm"):
+        make_specs(1, {"best_fit_arm": "yes"})
+    spec = make_specs(1, {"postures": ("seated",), "best_fit_arm": False, "delays_s": (0.5,), "repeats": 2})[0]
+    assert {r["kind"] for r in run_trial(spec)} == {"visual", "memory"}

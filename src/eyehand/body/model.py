@@ -205,7 +205,11 @@ class BodyState:
         return BodyState(self.model, self.q.copy(), self.root2world.copy())
 
 
-def build_humanoid(height: float = 1.75, *, ipd: float = 0.063, eye_forward: float | None = None) -> BodyModel:
+ARM_SEGMENT_RANGE_M = (0.1, 0.8)  # sanity range for explicit upper-arm / forearm lengths
+
+
+def build_humanoid(height: float = 1.75, *, ipd: float = 0.063, eye_forward: float | None = None,
+                   upper_arm: float | None = None, forearm: float | None = None) -> BodyModel:
     """Build the adult humanoid for a standing ``height`` (m) with Winter's proportions.
 
     Parameters
@@ -217,6 +221,10 @@ def build_humanoid(height: float = 1.75, *, ipd: float = 0.063, eye_forward: flo
     eye_forward : float, optional
         Forward offset of the eyes from the shoulder joint centres, m; default 0.10 m scaled by
         height / 1.75 (human-data.md: 8-12 cm, design default).
+    upper_arm, forearm : float, optional
+        Segment lengths, m (shoulder to elbow, elbow to wrist), in ``ARM_SEGMENT_RANGE_M``;
+        default Winter's 0.186 H and 0.146 H. Overrides for both arms, e.g. method.md section 7's
+        best-fit lengths 0.265 / 0.379 m. The joint origins, capsules and URDF follow.
     """
     H = check_positive("height", height)
     if H < 0.5 or H > 2.6:
@@ -224,10 +232,19 @@ def build_humanoid(height: float = 1.75, *, ipd: float = 0.063, eye_forward: flo
     ipd = check_positive("ipd", ipd)
     k = H / REFERENCE_HEIGHT
     eye_forward = 0.10 * k if eye_forward is None else check_positive("eye_forward", eye_forward)
+    lengths = {"upper_arm": 0.186 * H, "forearm": 0.146 * H}
+    for name, value in (("upper_arm", upper_arm), ("forearm", forearm)):
+        if value is None:
+            continue
+        v = check_positive(name, value)
+        lo, hi = ARM_SEGMENT_RANGE_M
+        if not lo <= v <= hi:
+            raise ValueError(f"{name} must be a human segment length in metres ({lo} .. {hi}), got {value!r}")
+        lengths[name] = v
 
     dims = {
-        "upper_arm": 0.186 * H,
-        "forearm": 0.146 * H,
+        "upper_arm": lengths["upper_arm"],
+        "forearm": lengths["forearm"],
         "hand": 0.108 * H,
         "shoulder_half_width": 0.129 * H,
         "hip_half_width": 0.191 * H / 2.0,

@@ -16,6 +16,12 @@ One trial is one target presentation (human-data.md "Human pointing errors", met
    (``memory.sample_position``: the remembered position and its uncertainty, which grows with the
    time since seen and is elongated along the line of sight) and points with the memory model
    (Eq. 1), no corrector, fingertip end point.
+4. **Best-fit arm** (option ``best_fit_arm``, on by default): the same aims are reached once more
+   with the memory model on an arm with method.md section 7's best-fit segment lengths (upper arm
+   26.5 cm, forearm 37.9 cm; option ``best_fit_lengths_m``) and the wrist as end point, the
+   combination whose distance compression method.md quantifies (+13 cm at 30 cm, -9 cm at 70 cm).
+   That arm is ``build_humanoid(upper_arm=..., forearm=...)``: the shoulder frame is the agent's
+   own (it does not depend on the arm lengths); the agent's seen body keeps Winter's arms.
 
 The true target position is used only to score (errors in the right shoulder frame). ``repeats``
 draws from one memory trace stand for repeated presentations of the same target: the percept of a
@@ -42,6 +48,8 @@ DEFAULTS = {
     "elevation_range_deg": (-40.0, 30.0),
     "target_radius_m": 0.01,
     "end_point": "fingertip",
+    "best_fit_arm": True,
+    "best_fit_lengths_m": (0.265, 0.379),
     "eye_pixels": 256,
     "fixation_s": 0.8,
     "dt": 1.0 / 60.0,
@@ -58,7 +66,13 @@ HUMAN = {
                   "takes their ratio as about 2-3)",
     "scatter_growth": "grows with delay 0.5 -> 5 -> 8 s (McIntyre et al. 1997/1998)",
     "visual_error_mm": "<= 1 mm: visual model + correction, at the solver tolerance (method.md target 2)",
+    "best_fit_near": "overshoot (> 0); method.md: +13 cm at 30 cm (best-fit lengths, wrist)",
+    "best_fit_far": "undershoot (< 0); method.md: -9 cm at 70 cm (best-fit lengths, wrist)",
+    "best_fit_direction": "method.md: 1.5-3 deg (best-fit lengths, wrist); criterion < 5 deg",
 }
+BEST_FIT_END_POINT = "wrist"  # the end point method.md's best-fit figures refer to
+# straight ahead at shoulder height, the reference line of method.md's +13 cm / -9 cm (cm)
+STRAIGHT_AHEAD_R_CM = (30.0, 40.0, 50.0, 60.0, 65.0, 70.0)
 
 
 def make_specs(n_trials: int, options: dict) -> list:
@@ -106,6 +120,18 @@ def _check_options(o: dict) -> None:
     check_nonnegative("fixation_s", o["fixation_s"])
     check_positive("dt", o["dt"])
     check_choice("end_point", o["end_point"], END_POINTS)
+    if not isinstance(o["best_fit_arm"], (bool, np.bool_)):
+        raise ValueError(f"best_fit_arm must be a bool, got {o['best_fit_arm']!r}")
+    _best_fit_model(o["best_fit_lengths_m"])  # ValueError naming a bad length
+
+
+def _best_fit_model(lengths):
+    """The 1.75 m humanoid with ``lengths`` = (upper arm, forearm), m; ValueError naming a bad one."""
+    from ..body import build_humanoid
+    from ..validate import check_finite_array
+
+    ua, fa = check_finite_array("best_fit_lengths_m", lengths, (2,))
+    return build_humanoid(1.75, upper_arm=float(ua), forearm=float(fa))
 
 
 def _draw_target(seed: int, p: dict) -> tuple[float, float, float]:
@@ -121,11 +147,13 @@ def _direction_error_deg(P: np.ndarray, E: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
-def _row(spec, kind, delay, age, repeat, p_target_in_sh, p_aim_in_sh, p_end_in_sh, los_in_sh, **extra) -> dict:
+def _row(spec, kind, delay, age, repeat, p_target_in_sh, p_aim_in_sh, p_end_in_sh, los_in_sh, chain, end_point,
+         **extra) -> dict:
     R_t = float(np.linalg.norm(p_target_in_sh))
     R_e = float(np.linalg.norm(p_end_in_sh))
     row = {
         "trial_id": spec.trial_id, "seed": spec.seed, "posture": spec.params["posture"], "kind": kind,
+        "end_point": end_point, "upper_arm_m": chain.upper_arm_length, "forearm_m": chain.forearm_length,
         "delay_s": delay, "memory_age_s": age, "repeat": repeat,
         "target_R_cm": 100.0 * R_t,
         "target_azimuth_deg": float(np.degrees(np.arctan2(p_target_in_sh[0], p_target_in_sh[1]))),
@@ -198,7 +226,9 @@ def run_trial(spec) -> list[dict]:
     visual = ReachSolver(agent.model, "right", "visual", "ccd", end_point)
     p_aim_in_sh = apply(w2sh, p_seen_in_world)
     res = visual.solve(p_aim_in_sh)
+    chain = agent.model.arm_chain("right")
     rows.append(_row(spec, "visual", 0.0, 0.0, 0, p_target_in_sh, p_aim_in_sh, res.p_end_in_shoulder, los_in_sh,
+                     chain, p["end_point"],
                      solver_error_mm=1000.0 * res.position_error,
                      belief_error_mm=1000.0 * float(np.linalg.norm(p_seen_in_world - p_target_in_world)),
                      eye_distance_m=eye_distance,
@@ -209,6 +239,11 @@ def run_trial(spec) -> list[dict]:
     agent.attention = "passive"
     t_hide = world.time
     memory = ReachSolver(agent.model, "right", "memory", None, end_point)
+    if p["best_fit_arm"]:
+        # the same shoulder (its place does not depend on the arm lengths), a best-fit arm
+        bf_model = _best_fit_model(p["best_fit_lengths_m"])
+        bf_chain = bf_model.arm_chain("right")
+        bf_memory = ReachSolver(bf_model, "right", "memory", None, SensorimotorParams(end_point=BEST_FIT_END_POINT))
     for delay in sorted(float(d) for d in p["delays_s"]):
         world.run(max(t_hide + delay - world.time, 0.0))
         t = world.time
@@ -223,11 +258,19 @@ def run_trial(spec) -> list[dict]:
         out = memory.solve_batch(P_aim_in_sh)
         belief_err = 1000.0 * float(np.linalg.norm(apply(agent.eye2world, b.p_in_view) - p_target_in_world))
         age = float(agent.memory.age(oid, t))
+        p_target_now_in_sh = apply(w2sh, p_target_in_world)
         for k in range(P_view.shape[0]):
-            rows.append(_row(spec, "memory", delay, age, k, apply(w2sh, p_target_in_world), P_aim_in_sh[k],
+            rows.append(_row(spec, "memory", delay, age, k, p_target_now_in_sh, P_aim_in_sh[k],
                              out["p_end_in_shoulder"][k],
-                             los_in_sh, belief_error_mm=belief_err, eye_distance_m=eye_distance,
+                             los_in_sh, chain, p["end_point"], belief_error_mm=belief_err, eye_distance_m=eye_distance,
                              status=str(out["status"][k])))
+        if p["best_fit_arm"]:
+            bf = bf_memory.solve_batch(P_aim_in_sh)  # the same aims: a paired comparison of the arms
+            for k in range(P_view.shape[0]):
+                rows.append(_row(spec, "memory_best_fit", delay, age, k, p_target_now_in_sh, P_aim_in_sh[k],
+                                 bf["p_end_in_shoulder"][k], los_in_sh, bf_chain, BEST_FIT_END_POINT,
+                                 belief_error_mm=belief_err, eye_distance_m=eye_distance,
+                                 status=str(bf["status"][k])))
     return rows
 
 
@@ -266,55 +309,97 @@ def _fit(x, y) -> tuple[float, float]:
     return float(slope), float(intercept)
 
 
+def _memory_figures(M: list[dict]) -> dict:
+    """Figures of one set of memory reaches (one posture, arm and delay)."""
+    P = np.array([[r["target_x_m"], r["target_y_m"], r["target_z_m"]] for r in M])
+    E = np.array([[r["end_x_m"], r["end_y_m"], r["end_z_m"]] for r in M])
+    Rt = np.linalg.norm(P, axis=1)
+    Re = np.linalg.norm(E, axis=1)
+    dist = np.abs(Re - Rt)
+    direc = _direction_error_deg(P, E)
+    slope, intercept = _fit(Rt, Re)
+    A = np.array([[r["aim_x_m"], r["aim_y_m"], r["aim_z_m"]] for r in M])
+    groups, aim_groups = [], []
+    for tid in sorted({r["trial_id"] for r in M}):
+        idx = [i for i, r in enumerate(M) if r["trial_id"] == tid]
+        u = np.array([M[idx[0]]["los_x"], M[idx[0]]["los_y"], M[idx[0]]["los_z"]])
+        groups.append((E[idx], u / np.linalg.norm(u)))
+        aim_groups.append((A[idx], u / np.linalg.norm(u)))
+    near = Rt < 0.40
+    far = Rt > 0.55
+    d = {
+        "n_reaches": len(M),
+        "mean_memory_age_s": float(np.mean([r["memory_age_s"] for r in M])),
+        "mean_distance_error_cm": 100.0 * float(dist.mean()),
+        "mean_signed_distance_error_cm": 100.0 * float((Re - Rt).mean()),
+        "mean_direction_error_deg": float(direc.mean()),
+        "mean_3d_error_cm": 100.0 * float(np.linalg.norm(E - P, axis=1).mean()),
+        # direction error expressed as a length at the target's distance
+        "direction_error_times_distance_cm": 100.0 * float(np.mean(np.radians(direc) * Rt)),
+        "slope_reached_vs_target_distance": slope,
+        "intercept_cm": 100.0 * intercept,
+        "near_signed_distance_error_cm": 100.0 * float((Re - Rt)[near].mean()) if near.any() else float("nan"),
+        "far_signed_distance_error_cm": 100.0 * float((Re - Rt)[far].mean()) if far.any() else float("nan"),
+        "mean_belief_error_mm": float(np.mean([r["belief_error_mm"] for r in M])),
+    }
+    # where the bias changes sign (reached = target), cm; beyond the workspace if > its far end
+    d["crossover_distance_cm"] = 100.0 * intercept / (1.0 - slope) if slope < 1.0 else float("nan")
+    d.update(_pooled_scatter(groups))
+    # the same measure on the aims drawn from memory, before the arm model
+    d["aim_elongation"] = _pooled_scatter(aim_groups)["elongation"]
+    d["aim_sd_total_cm"] = _pooled_scatter(aim_groups)["sd_total_cm"]
+    # the fitted signed distance error at 30 and 65 cm, the default workspace's ends (cm)
+    for R_cm in (30.0, 65.0):
+        d[f"fitted_signed_distance_error_at_{R_cm:.0f}cm_cm"] = (slope - 1.0) * R_cm + 100.0 * intercept
+    d["open_loop_share"] = float(np.mean([r["status"] == "open_loop" for r in M]))
+    return d
+
+
+def straight_ahead_errors(upper_arm: float, forearm: float, end_point: str = BEST_FIT_END_POINT,
+                          R_cm=STRAIGHT_AHEAD_R_CM) -> dict:
+    """Signed distance and direction errors of the memory model straight ahead at shoulder height.
+
+    Targets (0, R, 0) in the right shoulder frame (method.md section 7's reference line), reached by
+    :class:`~eyehand.reach.ReachSolver` on a 1.75 m humanoid with these segment lengths (m).
+    Returns ``{R_cm: (signed distance error cm, direction error deg)}``.
+    """
+    from ..body import build_humanoid
+    from ..reach import ReachSolver
+    from ..sensorimotor import SensorimotorParams
+
+    model = build_humanoid(1.75, upper_arm=upper_arm, forearm=forearm)
+    solver = ReachSolver(model, "right", "memory", None, SensorimotorParams(end_point=end_point))
+    R = np.asarray(R_cm, dtype=np.float64) / 100.0
+    P = np.stack([np.zeros_like(R), R, np.zeros_like(R)], axis=1)
+    E = solver.solve_batch(P)["p_end_in_shoulder"]
+    signed = 100.0 * (np.linalg.norm(E, axis=1) - R)
+    direc = _direction_error_deg(P, E)
+    return {f"{r:g}": (float(e), float(a)) for r, e, a in zip(R_cm, signed, direc)}
+
+
 def aggregate(rows: list[dict]) -> dict:
-    """Study figures from the tidy rows (sorted by trial id, then reach): per posture and delay."""
+    """Study figures from the tidy rows (sorted by trial id, then reach): per posture and delay.
+
+    Per posture: ``memory`` (the agent's arm, ``end_point`` option) and, when the best-fit
+    condition ran, ``best_fit`` (same aims, best-fit arm, wrist) by delay, with ``best_fit_arm``
+    (its lengths and :func:`straight_ahead_errors`); ``visual``.
+    """
     out = {}
     postures = sorted({r["posture"] for r in rows})
     for posture in postures:
         R = [r for r in rows if r["posture"] == posture]
         mem = [r for r in R if r["kind"] == "memory"]
+        bfit = [r for r in R if r["kind"] == "memory_best_fit"]
         vis = [r for r in R if r["kind"] == "visual"]
         res = {"n_targets": len({r["trial_id"] for r in R}), "memory": {}, "visual": {}}
         for delay in sorted({r["delay_s"] for r in mem}):
-            M = [r for r in mem if r["delay_s"] == delay]
-            P = np.array([[r["target_x_m"], r["target_y_m"], r["target_z_m"]] for r in M])
-            E = np.array([[r["end_x_m"], r["end_y_m"], r["end_z_m"]] for r in M])
-            Rt = np.linalg.norm(P, axis=1)
-            Re = np.linalg.norm(E, axis=1)
-            dist = np.abs(Re - Rt)
-            direc = _direction_error_deg(P, E)
-            slope, intercept = _fit(Rt, Re)
-            A = np.array([[r["aim_x_m"], r["aim_y_m"], r["aim_z_m"]] for r in M])
-            groups, aim_groups = [], []
-            for tid in sorted({r["trial_id"] for r in M}):
-                idx = [i for i, r in enumerate(M) if r["trial_id"] == tid]
-                u = np.array([M[idx[0]]["los_x"], M[idx[0]]["los_y"], M[idx[0]]["los_z"]])
-                groups.append((E[idx], u / np.linalg.norm(u)))
-                aim_groups.append((A[idx], u / np.linalg.norm(u)))
-            near = Rt < 0.40
-            far = Rt > 0.55
-            d = {
-                "n_reaches": len(M),
-                "mean_memory_age_s": float(np.mean([r["memory_age_s"] for r in M])),
-                "mean_distance_error_cm": 100.0 * float(dist.mean()),
-                "mean_signed_distance_error_cm": 100.0 * float((Re - Rt).mean()),
-                "mean_direction_error_deg": float(direc.mean()),
-                "mean_3d_error_cm": 100.0 * float(np.linalg.norm(E - P, axis=1).mean()),
-                # direction error expressed as a length at the target's distance
-                "direction_error_times_distance_cm": 100.0 * float(np.mean(np.radians(direc) * Rt)),
-                "slope_reached_vs_target_distance": slope,
-                "intercept_cm": 100.0 * intercept,
-                "near_signed_distance_error_cm": 100.0 * float((Re - Rt)[near].mean()) if near.any() else float("nan"),
-                "far_signed_distance_error_cm": 100.0 * float((Re - Rt)[far].mean()) if far.any() else float("nan"),
-                "mean_belief_error_mm": float(np.mean([r["belief_error_mm"] for r in M])),
-            }
-            # where the bias changes sign (reached = target), cm; beyond the workspace if > its far end
-            d["crossover_distance_cm"] = 100.0 * intercept / (1.0 - slope) if slope < 1.0 else float("nan")
-            d.update(_pooled_scatter(groups))
-            # the same measure on the aims drawn from memory, before the arm model
-            d["aim_elongation"] = _pooled_scatter(aim_groups)["elongation"]
-            d["aim_sd_total_cm"] = _pooled_scatter(aim_groups)["sd_total_cm"]
-            res["memory"][f"{delay:g}"] = d
+            res["memory"][f"{delay:g}"] = _memory_figures([r for r in mem if r["delay_s"] == delay])
+        if bfit:
+            ua, fa = bfit[0]["upper_arm_m"], bfit[0]["forearm_m"]
+            res["best_fit_arm"] = {"upper_arm_m": ua, "forearm_m": fa, "end_point": bfit[0]["end_point"],
+                                   "straight_ahead": straight_ahead_errors(ua, fa, bfit[0]["end_point"])}
+            res["best_fit"] = {f"{delay:g}": _memory_figures([r for r in bfit if r["delay_s"] == delay])
+                               for delay in sorted({r["delay_s"] for r in bfit})}
         if vis:
             se = np.array([r["solver_error_mm"] for r in vis])
             te = np.array([10.0 * r["error_3d_cm"] for r in vis])
@@ -351,6 +436,17 @@ def checks(summary: dict) -> list[tuple[str, bool, str]]:
             a, b = mem[delays[0]], mem[delays[-1]]
             out.append((f"{posture}: scatter grows from {delays[0]} s to {delays[-1]} s", b["sd_total_cm"] > a["sd_total_cm"],
                         f"{a['sd_total_cm']:.2f} -> {b['sd_total_cm']:.2f} cm"))
+        for key in sorted(res.get("best_fit", {}), key=float):
+            d = res["best_fit"][key]
+            tag = f"{posture}, best-fit arm, wrist, {key} s"
+            out.append((f"{tag}: near targets (R < 40 cm) overshot", d["near_signed_distance_error_cm"] > 0.0,
+                        f"{d['near_signed_distance_error_cm']:+.1f} cm"))
+            out.append((f"{tag}: far targets (R > 55 cm) undershot", d["far_signed_distance_error_cm"] < 0.0,
+                        f"{d['far_signed_distance_error_cm']:+.1f} cm"))
+            out.append((f"{tag}: slope < 1", d["slope_reached_vs_target_distance"] < 1.0,
+                        f"{d['slope_reached_vs_target_distance']:.2f}"))
+            out.append((f"{tag}: direction error < 5 deg", d["mean_direction_error_deg"] < 5.0,
+                        f"{d['mean_direction_error_deg']:.2f} deg"))
         if res["visual"]:
             v = res["visual"]
             out.append((f"{posture}: visual + CCD at the tolerance (1 mm)", v["max_solver_error_mm"] <= 1.0,
@@ -366,7 +462,7 @@ def report(summary: dict) -> str:
                   "|---|" + "---|" * len(res["memory"]) + "---|"]
         cols = [res["memory"][k] for k in sorted(res["memory"], key=float)]
 
-        def line(label, key, fmt, human):
+        def line(label, key, fmt, human, cols=cols):
             vals = [format(c[key], fmt) if np.isfinite(c[key]) else "n/a" for c in cols]
             lines.append(f"| {label} | " + " | ".join(vals) + f" | {human} |")
 
@@ -390,6 +486,31 @@ def report(summary: dict) -> str:
         line("memory age at the reach (s)", "mean_memory_age_s", ".2f", "")
         line("remembered position error (mm)", "mean_belief_error_mm", ".1f", "")
         lines.append("")
+        if res.get("best_fit"):
+            a = res["best_fit_arm"]
+            keys = sorted(res["best_fit"], key=float)
+            bf = [res["best_fit"][k] for k in keys]
+            lines += [f"Best-fit arm (upper arm {100 * a['upper_arm_m']:.1f} cm, forearm {100 * a['forearm_m']:.1f} cm, "
+                      f"{a['end_point']} end point; memory model, the same aims):", "",
+                      "| measure | " + " | ".join(f"{k} s" for k in keys) + " | human / reference |",
+                      "|---|" + "---|" * len(keys) + "---|"]
+            line("signed distance error, near R < 40 cm (cm)", "near_signed_distance_error_cm", "+.1f",
+                 HUMAN["best_fit_near"], bf)
+            line("signed distance error, far R > 55 cm (cm)", "far_signed_distance_error_cm", "+.1f",
+                 HUMAN["best_fit_far"], bf)
+            line("fitted signed distance error at 30 cm (cm)", "fitted_signed_distance_error_at_30cm_cm", "+.1f",
+                 "method.md: +13 cm", bf)
+            line("fitted signed distance error at 65 cm (cm)", "fitted_signed_distance_error_at_65cm_cm", "+.1f",
+                 "method.md: -9 cm at 70 cm", bf)
+            line("slope reached vs target distance", "slope_reached_vs_target_distance", ".2f", HUMAN["slope"], bf)
+            line("distance where the bias changes sign (cm)", "crossover_distance_cm", ".0f", "inside the workspace", bf)
+            line("mean distance error (cm)", "mean_distance_error_cm", ".1f", "up to about 15 cm (Soechting & Flanders)", bf)
+            line("mean direction error (deg)", "mean_direction_error_deg", ".2f", HUMAN["best_fit_direction"], bf)
+            line("mean 3D error (cm)", "mean_3d_error_cm", ".1f", "", bf)
+            sa = a["straight_ahead"]
+            lines += ["", "Straight ahead at shoulder height (method.md's reference line), the same arm: "
+                      + ", ".join(f"{k} cm: {e:+.1f} cm / {dd:.1f} deg" for k, (e, dd) in sa.items())
+                      + " (signed distance error / direction error; method.md: +13 cm at 30 cm, -9 cm at 70 cm).", ""]
         if res["visual"]:
             v = res["visual"]
             lines += [f"Visual reaches (target in view, visual model + CCD): {v['n_reaches']}, "
@@ -494,4 +615,29 @@ def plots(rows: list[dict], summary: dict, folder, save) -> list[str]:
         fig.tight_layout()
         names.append(save(fig, folder / f"pointing_{posture}_endpoints.png"))
         plt.close(fig)
+
+        # 5. signed distance error vs target distance: the agent's arm vs the best-fit arm
+        B = [r for r in rows if r["kind"] == "memory_best_fit" and r["posture"] == posture]
+        if B:
+            fig, ax = plt.subplots(figsize=(5.5, 4.5))
+            for D, label, color in ((M, f"Winter arm, {M[0]['end_point']}", "#7570b3"),
+                                    (B, "best-fit arm (26.5 / 37.9 cm), wrist", "#d95f02")):
+                D = [r for r in D if r["delay_s"] == delays[0]]
+                x = np.array([r["target_R_cm"] for r in D])
+                y = np.array([r["distance_error_cm"] for r in D])
+                ax.scatter(x, y, s=5, alpha=0.35, color=color)
+                s, i = _fit(x, x + y)
+                xx = np.array([x.min(), x.max()])
+                ax.plot(xx, (s - 1.0) * xx + i, color=color, lw=2, label=f"{label}: slope {s:.2f}")
+            sa = summary[posture]["best_fit_arm"]["straight_ahead"]
+            ax.plot([float(k) for k in sa], [v[0] for v in sa.values()], "k^--", ms=5, lw=1,
+                    label="best-fit arm, straight ahead (method.md: +13 / -9 cm)")
+            ax.axhline(0.0, color="k", lw=0.8)
+            ax.set_xlabel("target distance from the shoulder (cm)")
+            ax.set_ylabel("signed distance error (cm)")
+            ax.set_title(f"{posture}, {delays[0]:g} s: overshoot near, undershoot far\n(Heath 2007; method.md section 7)")
+            ax.legend(fontsize=7)
+            fig.tight_layout()
+            names.append(save(fig, folder / f"pointing_{posture}_best_fit.png"))
+            plt.close(fig)
     return names
