@@ -50,6 +50,22 @@ def request_state(agent, t: float) -> tuple[str, str, str]:
     return phase, status, r.target
 
 
+def run_frames(viewer, stop=None, max_frames: int | None = None) -> None:
+    """Call ``viewer.frame(wall_dt)`` at ``viewer.frame_rate`` until ``stop`` is set or
+    ``max_frames`` frames ran (the live and the replay viewer share this loop)."""
+    period = 1.0 / viewer.frame_rate
+    last = time.perf_counter()
+    count = 0
+    while (stop is None or not stop.is_set()) and (max_frames is None or count < max_frames):
+        now = time.perf_counter()
+        viewer.frame(now - last)
+        last = now
+        count += 1
+        spare = period - (time.perf_counter() - now)
+        if spare > 0:
+            (stop.wait if stop is not None else time.sleep)(spare)
+
+
 class LiveViewer:
     """Draw and drive one world in a viser server.
 
@@ -310,20 +326,7 @@ class LiveViewer:
     def run(self, stop=None, max_frames: int | None = None) -> None:
         """Run frames at ``frame_rate`` until ``stop`` (a ``threading.Event``) is set, ``max_frames``
         frames ran, or KeyboardInterrupt."""
-        period = 1.0 / self.frame_rate
-        last = time.perf_counter()
-        count = 0
-        while (stop is None or not stop.is_set()) and (max_frames is None or count < max_frames):
-            now = time.perf_counter()
-            self.frame(now - last)
-            last = now
-            count += 1
-            spare = period - (time.perf_counter() - now)
-            if spare > 0:
-                if stop is not None:
-                    stop.wait(spare)
-                else:
-                    time.sleep(spare)
+        run_frames(self, stop, max_frames)
 
     # ------------------------------------------------------------------ drawing
     def draw(self) -> None:

@@ -11,7 +11,7 @@ import numpy as np
 
 from .commands import CommandQueue, checked_name, checked_number
 from .images import VIEW2CAMERA_OPENCV, frustum_shape, wxyz_position
-from .live import FRAME_RATE, OBJECT_COLOR, PALETTE, RAY_LENGTH, SPEED_RANGE, _md
+from .live import FRAME_RATE, OBJECT_COLOR, PALETTE, RAY_LENGTH, SPEED_RANGE, _md, run_frames
 
 GHOST_OPACITY = 0.35  # beliefs.csv has no time-of-seeing: markers do not fade in a replay
 
@@ -130,17 +130,7 @@ class ReplayViewer:
         self.draw()
 
     def run(self, stop=None, max_frames: int | None = None) -> None:
-        period = 1.0 / self.frame_rate
-        last = time.perf_counter()
-        count = 0
-        while (stop is None or not stop.is_set()) and (max_frames is None or count < max_frames):
-            now = time.perf_counter()
-            self.frame(now - last)
-            last = now
-            count += 1
-            spare = period - (time.perf_counter() - now)
-            if spare > 0:
-                (stop.wait if stop is not None else time.sleep)(spare)
+        run_frames(self, stop, max_frames)
 
     def draw(self) -> None:
         k = self.rec.index_at(self.t)
