@@ -5,7 +5,6 @@ playback thread) executes and draws.
 """
 from __future__ import annotations
 
-import time
 
 import numpy as np
 
