@@ -22,12 +22,13 @@ def _cmd_list(args) -> int:
 
 def _cmd_run(args) -> int:
     from .run import RunError, run_scenario
+    from .vision.render import RendererUnavailable
 
     try:
         summary = run_scenario(args.scenario, out=args.out, renderer=args.renderer, seed=args.seed,
                                agents=args.agents, duration=args.duration, force=args.force,
                                exports=not args.no_exports, echo=None if args.quiet else print)
-    except (RunError, ValueError) as exc:
+    except (RunError, ValueError, RendererUnavailable) as exc:
         print(f"eyehand run: error: {exc}", file=sys.stderr)
         return 2
     if args.check:

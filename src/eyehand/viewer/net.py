@@ -48,8 +48,11 @@ def start_server(host: str, port: int, label: str = "eyehand"):
     Raises :class:`ViewerError` if the port is taken (checked before and after starting viser).
     """
     check_port_free(host, port)
-    import viser
-    from viser import _messages
+    try:
+        import viser
+        from viser import _messages
+    except ImportError as exc:
+        raise ViewerError(f"the viewer needs viser ({exc}): pip install 'eyehand[viewer]'") from None
 
     server = viser.ViserServer(host=host, port=port, label=label, verbose=False)
     if server.get_port() != port:  # someone took it in between: viser moved on silently
