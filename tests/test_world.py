@@ -263,3 +263,13 @@ def test_thread_count_does_not_change_the_run():
     assert np.array_equal(runs[0][0], runs[1][0])
     assert np.array_equal(runs[0][1], runs[1][1])
     assert runs[0][2] == runs[1][2]
+
+
+def test_agent_arm_lengths_and_bad_value():
+    w = World(record=False)
+    a = w.add_agent("long", upper_arm=0.265, forearm=0.379)
+    ch = a.model.arm_chain("right")
+    assert ch.upper_arm_length == 0.265 and ch.forearm_length == 0.379
+    with pytest.raises(ValueError, match="forearm"):
+        w.add_agent("bad", forearm=-0.2)
+    assert "bad" not in w.agents and not w.scene.by_owner("bad")  # nothing half-added

@@ -9,7 +9,8 @@ Schema (every key is checked; an unknown or misspelt key is an error naming the 
                    # p0+p1+radius | path
 [[agents]]         # name, height (m), posture (seated|standing), position [x,y], heading_deg,
                    # hand (right|left), memory (iconic|layered), attention (passive|normal|active),
-                   # gaze [azimuth, elevation] deg (initial line of sight, chest frame)
+                   # gaze [azimuth, elevation] deg (initial line of sight, chest frame),
+                   # upper_arm, forearm (m; default Winter's 0.186 H and 0.146 H)
 [[events]]         # see eyehand.world.script: at | when (+delay), do, and the action's keys
 [expect.AGENT]     # optional: status, phases (the expected outcome, for checks)
 ```
@@ -30,7 +31,8 @@ from ..world.script import check_entry
 TOP_KEYS = {"world", "objects", "agents", "events", "expect"}
 WORLD_KEYS = {"dt", "duration", "seed"}
 OBJECT_KEYS = {"name", "shape", "position", "heading_deg", "extents", "radius", "height", "p0", "p1", "path"}
-AGENT_KEYS = {"name", "height", "posture", "position", "heading_deg", "hand", "memory", "attention", "gaze"}
+AGENT_KEYS = {"name", "height", "posture", "position", "heading_deg", "hand", "memory", "attention", "gaze",
+              "upper_arm", "forearm"}
 EXPECT_KEYS = {"status", "phases"}
 SHAPES = ("box", "sphere", "cylinder", "capsule", "mesh")
 AGENT_CHOICES = {"posture": ("seated", "standing"), "hand": ("right", "left"), "memory": ("layered", "iconic"),
@@ -174,8 +176,9 @@ def validate(data: dict, text: str = "", source: str = "scenario") -> dict:
         if "name" not in a:
             raise ScenarioError(f"{where}: missing key 'name'")
         _str(a["name"], where, "name", text)
-        if "height" in a:
-            _num(a["height"], where, "height", text, positive=True)
+        for k in ("height", "upper_arm", "forearm"):
+            if k in a:
+                _num(a[k], where, k, text, positive=True)
         if "heading_deg" in a:
             _num(a["heading_deg"], where, "heading_deg", text)
         for k, n in (("position", 2), ("gaze", 2)):
@@ -253,7 +256,8 @@ def build_world(data: dict, *, seed: int | None = None, renderer: str | None = N
         ag = world.add_agent(a["name"], height=a.get("height", 1.75), position=a.get("position", (0.0, 0.0)),
                              heading=np.radians(a.get("heading_deg", 0.0)), posture_name=a.get("posture", "seated"),
                              hand=a.get("hand", "right"), memory=a.get("memory", "layered"),
-                             attention=a.get("attention", "passive"))
+                             attention=a.get("attention", "passive"), upper_arm=a.get("upper_arm"),
+                             forearm=a.get("forearm"))
         if "gaze" in a:
             az, el = a["gaze"]
             ag.set_gaze_now(np.radians(az), np.radians(el))

@@ -35,13 +35,14 @@ class Agent:
 
     def __init__(self, world, name: str, *, height: float = 1.75, position=(0.0, 0.0), heading: float = 0.0,
                  posture_name: str = "seated", hand: str = "right", memory: str = "layered",
-                 attention: str = "passive", params=None):
+                 attention: str = "passive", params=None, upper_arm: float | None = None,
+                 forearm: float | None = None):
         from ..behaviour.controller import BehaviourParams, ReachController
         from ..behaviour.gaze import GazeController
 
         self.world = world
         self.name = name
-        self.model = build_humanoid(height)
+        self.model = build_humanoid(height, upper_arm=upper_arm, forearm=forearm)
         self.posture_name = check_choice("posture", posture_name, ("standing", "seated"))
         self.dominant_hand = check_choice("hand", hand, HANDS)
         self.q = posture(self.model, self.posture_name)
