@@ -13,10 +13,18 @@ import numba
 import numpy as np
 
 from ..sensorimotor._kernels import (
+    _excess,
     clamp_into,
     model_posture,
     shoulder_elbow_from_directions,
 )
+
+@numba.njit(cache=True, inline="always")
+def _stall_count(prev, obj, tol, stall):
+    """Consecutive iterations that improved the objective by less than 1e-3 tol (CCD and DLS stop
+    after three of them when a joint sits at its limit)."""
+    return stall + 1 if prev - obj < 1e-3 * tol else 0
+
 
 # corrector codes
 NONE, CCD, ACCURATE, DLS = 0, 1, 2, 3
@@ -164,12 +172,9 @@ def ccd(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol
         if it >= max_iter:
             return it
         obj = e + (oe * math.sqrt(w_o / w_p) if has_orient else 0.0)
-        if prev - obj < 1e-3 * tol:
-            stall += 1
-            if stall >= 3 and any_at_limit(q, lower, upper):
-                return it
-        else:
-            stall = 0
+        stall = _stall_count(prev, obj, tol, stall)
+        if stall >= 3 and any_at_limit(q, lower, upper):
+            return it
         prev = obj
         for i in range(first, -1, -1):
             a = A[i]
@@ -293,12 +298,9 @@ def dls(origins, axes, lower, upper, tip, q, goal, has_orient, Rd, w_p, w_o, tol
         if it >= max_iter:
             return it
         obj = ep + oe * wo
-        if prev - obj < 1e-3 * tol:
-            stall += 1
-            if stall >= 3 and any_at_limit(q, lower, upper):
-                return it
-        else:
-            stall = 0
+        stall = _stall_count(prev, obj, tol, stall)
+        if stall >= 3 and any_at_limit(q, lower, upper):
+            return it
         prev = obj
         for i in range(3):
             e[i] = goal[i] - pe[i]
@@ -398,15 +400,6 @@ def swivel_angle(elbow, wrist):
     py = elbow[1] - en * n[1]
     pz = elbow[2] - en * n[2]
     return math.atan2(px * e2[0] + py * e2[1] + pz * e2[2], px * e1[0] + py * e1[1] + pz * e1[2])
-
-
-@numba.njit(cache=True)
-def _excess(v, lo, hi):
-    if v < lo:
-        return lo - v
-    if v > hi:
-        return v - hi
-    return 0.0
 
 
 @numba.njit(cache=True)
