@@ -12,12 +12,14 @@ from .profiles import (
     quintic_coefficients,
 )
 from .trajectory import Trajectory, straight_line
+from .via import ViaTrajectory
 
 __all__ = [
     "FITTS_A",
     "FITTS_B",
     "MAX_SKEW",
     "Trajectory",
+    "ViaTrajectory",
     "fitts_duration",
     "hand_path_in_world",
     "minimum_jerk",
