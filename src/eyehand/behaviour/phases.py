@@ -26,6 +26,7 @@ class Status(StrEnum):  # str() and format() give the value: 'reached', not 'Sta
     REACHED = "reached"
     NOT_FOUND = "not_found"
     OUT_OF_REACH = "out_of_reach"
+    BLOCKED = "blocked"  # within reach, but no collision-free path to it (an enclosed glass)
     CANCELLED = "cancelled"
 
 

@@ -435,14 +435,17 @@ class _Step:
         elif ph == Phase.CORRECTION:
             assert arm is not None
             if t >= arm[0] + arm[1] - EPS_TIME:
-                out = self.senses.body.goal_status == "out_of_reach"
-                self.finish(Status.OUT_OF_REACH if out else Status.REACHED)
+                ended = {"out_of_reach": Status.OUT_OF_REACH, "blocked": Status.BLOCKED}
+                self.finish(ended.get(self.senses.body.goal_status or "", Status.REACHED))
             elif t > s.t_phase + p.correction_duration + EPS_TIME:
                 pass  # re-aims only within the correction window: the movement ends
             elif not self.senses.body.goal_foveal and self.senses.seen_now(r.target_id) is not None:
                 # the eyes were not on the target yet: re-aim as soon as a foveal look measures it
                 self.emit(ReachVisually(r.target_id, self.side, correction=True))
-            elif (self.senses.body.plan_miss_m or 0.0) > PLAN_MISS_M and self.senses.body.goal_status != "out_of_reach":
+            elif (self.senses.body.plan_miss_m or 0.0) > PLAN_MISS_M and self.senses.body.goal_status not in (
+                "out_of_reach",
+                "blocked",
+            ):
                 # the trunk turned under the shoulder (a large gaze shift): aim again from the body now
                 self.emit(ReachVisually(r.target_id, self.side, correction=True))
         elif ph in (Phase.MEMORY_REACH, Phase.LOOK_AROUND):

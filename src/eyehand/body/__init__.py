@@ -13,7 +13,7 @@ from .kinematics import (
     wrist_in_world,
 )
 from .model import ArmChain, BodyModel, BodyState, Capsule, build_humanoid
-from .postures import place, posture, root_height
+from .postures import pelvis_drop, place, posture, root_height, seated_posture
 from .urdf import to_urdf, write_urdf
 
 __all__ = [
@@ -34,6 +34,8 @@ __all__ = [
     "place",
     "point_in_world",
     "posture",
+    "pelvis_drop",
+    "seated_posture",
     "root_height",
     "shoulder2world",
     "wrist_in_world",

@@ -10,6 +10,7 @@ from ..validate import check_finite_array
 from .model import BodyModel
 
 POSTURES = ("standing", "seated")
+SUPPORT_GAP_M = 0.002  # resting segments lie this far above their support (no contact jitter in checks)
 
 
 def posture(model: BodyModel, name: PostureName = "standing") -> np.ndarray:
@@ -48,3 +49,74 @@ def place(
     xy = check_finite_array("xy", xy, (2,))
     heading = float(check_finite_array("heading", heading, ()))
     return heading2world((xy[0], xy[1], floor + root_height(model, posture_name)), heading)
+
+
+def pelvis_drop(model: BodyModel) -> float:
+    """How far the lowest point of the seated body (the pelvis capsule's bottom) lies below the
+    pelvis origin, m: a seat's top must be this far below the root."""
+    cap = next(c for c in model.capsules if c.segment == "pelvis")
+    return cap.radius - min(cap.p0[2], cap.p1[2])
+
+
+def _capsule_radius(model: BodyModel, segment: str) -> float:
+    return next(c.radius for c in model.capsules if c.segment == segment)
+
+
+def seated_posture(model: BodyModel, *, seat_top: float | None = None, table_top: float | None = None):
+    """A seated posture fitted to a chair and a table: ``(q, root_z)``.
+
+    ``seat_top`` is the seat's height above the floor (m; default: the height that puts the pelvis
+    origin at knee height, thighs horizontal and shanks vertical). The pelvis rests on it
+    (``root_z = seat_top + pelvis_drop + SUPPORT_GAP_M``); the knees bend so the feet reach the floor
+    (more than 90 degrees under a low seat; a high stool leaves them hanging at 90).
+
+    ``table_top`` (m above the floor, or None) is the top of a table in front: the forearms lie on
+    it, horizontal, their underside ``SUPPORT_GAP_M`` above the top (the upper arms tilt forward
+    until the elbows come up to it; on a table lower than the hanging elbows, the forearms slope
+    down onto it). Without a table, or with one above what the elbows can reach, the forearms rest
+    on the thighs. The arms stay in the sagittal plane (no abduction or rotation): hands about
+    shoulder-width apart.
+    """
+    d = model.dims
+    drop = pelvis_drop(model)
+    if seat_top is None:
+        root_z = d["knee_height"]
+    else:
+        seat_top = float(check_finite_array("seat_top", seat_top, ()))
+        if not 0.0 < seat_top < d["hip_height"]:
+            raise ValueError(
+                f"seat_top must be above the floor and below the hip height {d['hip_height']:.3f} m, got {seat_top!r}"
+            )
+        root_z = seat_top + drop + SUPPORT_GAP_M
+    q = model.zero()
+    shank = d["knee_height"] - d["ankle_height"]
+    # thighs horizontal at root_z; the ankle must come down to ankle height
+    c = np.clip((root_z - d["ankle_height"]) / shank, -1.0, 1.0)
+    knee = np.pi / 2.0 + np.arccos(c)  # shank tilted back under the seat when the seat is low
+    r_fore = _capsule_radius(model, "forearm_r")
+    shoulder_z = root_z + d["shoulder_height"] - d["hip_height"]
+    Lu, Lf = d["upper_arm"], d["forearm"]
+    arm = None
+    if table_top is not None:
+        table_top = float(check_finite_array("table_top", table_top, ()))
+        z_fore = table_top + r_fore + SUPPORT_GAP_M  # the forearm's axis height
+        drop_elbow = shoulder_z - z_fore
+        if 0.0 < drop_elbow <= Lu:  # elbows come up to the table: forearm horizontal on it
+            a = np.arccos(drop_elbow / Lu)
+            arm = (a, np.pi / 2.0 - a)
+        # a table lower than the hanging elbows would need a bent trunk: the forearms go to the thighs
+    if arm is None:  # forearms on the thighs (hanging upper arms, forearms sloping down to them)
+        z_fore = root_z + _capsule_radius(model, "thigh_r") + r_fore + SUPPORT_GAP_M
+        drop_elbow = shoulder_z - z_fore
+        if drop_elbow > Lu:
+            arm = (0.0, np.arccos(min((drop_elbow - Lu) / Lf, 1.0)))
+        else:
+            a = np.arccos(max(drop_elbow, 0.0) / Lu)
+            arm = (a, np.pi / 2.0 - a)
+    for s in ("_r", "_l"):
+        q[model.index("hip_flexion" + s)] = np.pi / 2.0
+        q[model.index("knee_flexion" + s)] = knee
+        q[model.index("ankle_flexion" + s)] = knee - np.pi / 2.0  # feet flat on the floor
+        q[model.index("shoulder_flexion" + s)] = arm[0]
+        q[model.index("elbow_flexion" + s)] = arm[1]
+    return model.clamp(q), float(root_z)

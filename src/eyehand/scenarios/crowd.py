@@ -29,6 +29,17 @@ def crowd_scenario(
         objects.append(
             {"name": f"table{i}", "shape": "box", "extents": [1.0, 0.7, 0.04], "position": [x0, y0 + 0.62, 0.70]}
         )
+        objects.append(
+            {"name": f"chair{i}", "shape": "box", "extents": [0.44, 0.42, 0.04], "position": [x0, y0 + 0.06, 0.40]}
+        )
+        objects.append(
+            {
+                "name": f"chair_back{i}",
+                "shape": "box",
+                "extents": [0.44, 0.03, 0.45],
+                "position": [x0, y0 - 0.165, 0.645],
+            }
+        )
         gx = x0 + 0.20 + float(rng.uniform(-0.08, 0.08))
         gy = y0 + 0.55 + float(rng.uniform(-0.05, 0.05))
         objects.append(

@@ -60,6 +60,7 @@ from ..transforms import apply, look_rotation, transform
 from ..types import PostureName, Side
 from ..validate import check_choice, check_finite_array, check_positive, check_world_point
 from .motor import Motor
+from .supports import fit_seated
 
 if TYPE_CHECKING:
     from ..vision.observation import Observation
@@ -217,10 +218,15 @@ class Agent:
         self.body_frames: np.ndarray = np.zeros(0, dtype=np.int64)
         self.head_id = 0
         self._chest_frame = int(self.model.segments["chest"])
-        q = posture(self.model, self.posture_name)
         xy = check_finite_array("position", position, (2,))
         heading = float(check_finite_array("heading", heading, ()))
-        root2world = place(self.model, xy, heading, self.posture_name)
+        self.seat_name: str | None = None  # what a seated body sits on and rests its forearms on
+        self.table_name: str | None = None
+        if self.posture_name == "seated":
+            q, root2world, self.seat_name, self.table_name = fit_seated(world.scene, self.model, xy, heading)
+        else:
+            q = posture(self.model, self.posture_name)
+            root2world = place(self.model, xy, heading, self.posture_name)
         frames2world = forward_kinematics(self.model, q, root2world)
         self.state = AgentState(
             q=q,
@@ -709,7 +715,7 @@ class Agent:
         the shoulder) at a fresh estimate, unless the target's silhouette is cut by something
         nearer (usually the approaching hand), in which case the earlier estimate is kept."""
         st, motor = self.state, self.state.motor
-        if motor.goal_status == "out_of_reach":
+        if motor.goal_status in ("out_of_reach", "blocked"):
             return
         g, occluded, foveal = self._perceived_grasp(object_id, side, t, robust_to_cuts=not motor.goal_foveal)
         if g is None or (occluded and motor.goal_foveal) or (motor.goal_foveal and not foveal):
