@@ -264,10 +264,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub_parser(
         "bench",
-        help="run a benchmark (reach, vision, memory, crowd)",
+        help="run a benchmark (reach, vision, memory, crowd, plan)",
         description="One benchmark; 'python benchmarks/run_all.py' runs them all.",
     )
-    s.add_argument("what", choices=("reach", "vision", "memory", "crowd"), help="which benchmark")
+    s.add_argument("what", choices=("reach", "vision", "memory", "crowd", "plan"), help="which benchmark")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of a table (default: table)")
     s.add_argument(
         "--targets",
