@@ -75,7 +75,8 @@ def _eyehand(problems) -> tuple[dict, list]:
 
     p0 = problems[0]
     plan_arm_path(p0.model, p0.side, p0.shoulder2world, p0.q_start, p0.q_goal, p0.obstacles)  # compile outside
-    times, ok, free, lengths, jerks, statuses, per = [], [], [], [], [], {}, []
+    times, ok, free, lengths, jerks, per = [], [], [], [], [], []
+    statuses: dict[str, int] = {}
     for p in problems:
         t0 = time.perf_counter()
         r = plan_arm_path(p.model, p.side, p.shoulder2world, p.q_start, p.q_goal, p.obstacles)
@@ -115,7 +116,7 @@ def _waypoint_position(W: np.ndarray):
 
 
 def _ompl(problems, clearance_m: float) -> tuple[dict, list]:
-    from ompl import base as ob
+    from ompl import base as ob  # type: ignore[import-untyped]
     from ompl import geometric as og
     from ompl import util as ou
 

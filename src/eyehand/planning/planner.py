@@ -371,7 +371,7 @@ def plan_arm_path(
         scale = max(0.3, float(np.linalg.norm(via)))
         while not found and not out_of_budget() and ck.iterations < share:
             d = gen.standard_normal(7)
-            d *= gen.uniform(0.5, 1.5) * scale / max(np.linalg.norm(d), 1e-12)
+            d *= gen.uniform(0.5, 1.5) * scale / max(float(np.linalg.norm(d)), 1e-12)
             cand = np.clip(via + d, via_lo, via_hi)
             ok, mc, *_ = ck.evaluate(b, cand, a, g, full=False)
             if ok:

@@ -27,6 +27,7 @@ from ..collision import Obstacles, arm_capsules, path_clearance
 from ..reach import solve_reach
 from ..scene import Scene
 from ..transforms import apply, invert, transform
+from ..types import Side
 from ..validate import check_int
 from .params import DEFAULT_SWIVEL_ANGLES
 from .swivel import swivel_goals
@@ -38,7 +39,7 @@ GLASS_RADIUS_M = 0.035
 GLASS_HEIGHT_M = 0.15
 PALM_FRACTION = 0.45  # palm centre along the hand from the wrist (BehaviourParams.palm_offset_fraction)
 PALM_REACHED_M = 0.01
-SIDE = "right"
+SIDE: Side = "right"
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,7 +171,8 @@ def table_top_problems(n: int = 500, seed: int = 0, *, swivel_angles=DEFAULT_SWI
     body = _Body()
     hand_xy = np.asarray(arm_forward_kinematics(body.chain, body.q_start)[7][:3, 3])
     hand_xy = apply(body.sh2w, hand_xy)[:2]
-    out, dropped, redrawn = [], 0, 0
+    out: list[Problem] = []
+    dropped = redrawn = 0
     i = 0
     while len(out) < n:
         kind = KINDS[i % len(KINDS)]
