@@ -5,9 +5,10 @@ their animation tracks with pygltflib, and measures how deep one convex piece go
 their triangles only. Each node mesh is split into connected pieces (a capsule, a box, a
 cylinder), each piece's convex hull gives half-spaces, and a vertex of piece A lies ``depth`` inside
 piece B when ``depth = min over B's planes of (d - n . x) > 0``. The pair's penetration is the
-deepest vertex of either piece inside the other. It misses edge-edge crossings by at most the
-tessellation's spacing (a few millimetres for eyehand's capsules), which is why the tests allow
-5 mm. Node poses are in eyehand's world axes (the root node holds the Y-up turn).
+deepest vertex of either piece inside the other. The meshes are subdivided first so that no
+edge is longer than ``EDGE_M``: a shape piercing another between two vertices is still seen, to
+within the subdivision's spacing (and a piece right through a thin slab reads as its distance to
+the nearer face, which is the depth to push it out). Node poses are in eyehand's world axes (the root node holds the Y-up turn).
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import pygltflib
 import trimesh
+
+EDGE_M = 0.01  # the longest triangle edge after subdivision: the measure's resolution
 
 
 def _accessor(g, blob, index):
@@ -70,7 +73,9 @@ def load(path):
                 hull = part.convex_hull
                 n = hull.face_normals
                 d = np.einsum("ij,ij->i", n, hull.triangles[:, 0])
-                pieces.setdefault(nd.name, []).append(Piece(nd.name, part.vertices.copy(), n, d))
+                # vertices every EDGE_M at most: a capsule's long faces carry none in the middle
+                Vd, _ = trimesh.remesh.subdivide_to_size(part.vertices, part.faces, max_edge=EDGE_M)
+                pieces.setdefault(nd.name, []).append(Piece(nd.name, np.unique(Vd, axis=0), n, d))
     tracks: dict[str, Track] = {}
     anim = g.animations[0] if g.animations else None
     times = None

@@ -134,3 +134,11 @@ def remembered_grasp_point(p_believed_in_world, half_width: float, p_shoulder_in
     """Grasp point from a remembered (box-centre) position and the object's known half-width."""
     c = np.asarray(p_believed_in_world, dtype=float)
     return c + half_width * _horizontal_unit(np.asarray(p_shoulder_in_world) - c)
+
+
+def palm_aim(g_surface_in_world, p_shoulder_in_world, standoff: float) -> np.ndarray:
+    """Where the palm point (on the hand's axis) goes to grasp at the surface point ``g``:
+    ``standoff`` m out from the surface, horizontally toward the shoulder, so that the hand's skin,
+    not its axis, meets the object (``Agent.grasp_standoff``)."""
+    g = np.asarray(g_surface_in_world, dtype=float)
+    return g + float(standoff) * _horizontal_unit(np.asarray(p_shoulder_in_world, dtype=float) - g)

@@ -62,7 +62,13 @@ def _capsule_radius(model: BodyModel, segment: str) -> float:
     return next(c.radius for c in model.capsules if c.segment == segment)
 
 
-def seated_posture(model: BodyModel, *, seat_top: float | None = None, table_top: float | None = None):
+def seated_posture(
+    model: BodyModel,
+    *,
+    seat_top: float | None = None,
+    table_top: float | None = None,
+    shoulder_rotation: tuple[float, float] = (0.0, 0.0),
+):
     """A seated posture fitted to a chair and a table: ``(q, root_z)``.
 
     ``seat_top`` is the seat's height above the floor (m; default: the height that puts the pelvis
@@ -74,8 +80,9 @@ def seated_posture(model: BodyModel, *, seat_top: float | None = None, table_top
     it, horizontal, their underside ``SUPPORT_GAP_M`` above the top (the upper arms tilt forward
     until the elbows come up to it; on a table lower than the hanging elbows, the forearms slope
     down onto it). Without a table, or with one above what the elbows can reach, the forearms rest
-    on the thighs. The arms stay in the sagittal plane (no abduction or rotation): hands about
-    shoulder-width apart.
+    on the thighs. ``shoulder_rotation`` (rad, right and left; positive turns the forearm inward)
+    swings a forearm on the table about its upper arm while it stays horizontal (the elbow flexion
+    follows: ``tan e = cos a / (cos r sin a)``); 0 keeps the hands shoulder-width apart.
     """
     d = model.dims
     drop = pelvis_drop(model)
@@ -113,10 +120,15 @@ def seated_posture(model: BodyModel, *, seat_top: float | None = None, table_top
         else:
             a = np.arccos(max(drop_elbow, 0.0) / Lu)
             arm = (a, np.pi / 2.0 - a)
-    for s in ("_r", "_l"):
+    for s, rot in zip(("_r", "_l"), shoulder_rotation):
+        rot = float(check_finite_array("shoulder_rotation", rot, ()))
         q[model.index("hip_flexion" + s)] = np.pi / 2.0
         q[model.index("knee_flexion" + s)] = knee
         q[model.index("ankle_flexion" + s)] = knee - np.pi / 2.0  # feet flat on the floor
         q[model.index("shoulder_flexion" + s)] = arm[0]
-        q[model.index("elbow_flexion" + s)] = arm[1]
+        a = arm[0]
+        # a horizontal forearm after the rotation r about the tilted upper arm (the on-table case)
+        e = arm[1] if a == 0.0 else float(np.arctan2(np.cos(a), np.cos(rot) * np.sin(a)))
+        q[model.index("shoulder_rotation" + s)] = rot if a != 0.0 else 0.0
+        q[model.index("elbow_flexion" + s)] = e
     return model.clamp(q), float(root_z)

@@ -38,7 +38,12 @@ from ..behaviour.commands import (
 )
 from ..behaviour.gaze import DEFAULT_PARAMS as GAZE_PARAMS
 from ..behaviour.gaze import GazeController, GazePhase
-from ..behaviour.grasp import cut_silhouette_grasp_point, perceived_grasp_point, remembered_grasp_point
+from ..behaviour.grasp import (
+    cut_silhouette_grasp_point,
+    palm_aim,
+    perceived_grasp_point,
+    remembered_grasp_point,
+)
 from ..behaviour.orienting import CAPTURE_HOLD_S, Orient, orient
 from ..behaviour.params import BehaviourParams
 from ..behaviour.phases import Phase, ReachRequest
@@ -52,6 +57,7 @@ from ..body import (
     posture,
     shoulder2world,
 )
+from ..collision import arm_capsules, capsule_clearance, capsule_distances
 from ..hearing import AuditoryObservation, HearingParams
 from ..memory.base import MemoryModel
 from ..motion.gait import WalkPlan, cadence, plan_walk, walk_pose
@@ -60,7 +66,11 @@ from ..transforms import apply, look_rotation, transform
 from ..types import PostureName, Side
 from ..validate import check_choice, check_finite_array, check_positive, check_world_point
 from .motor import Motor
+from .contacts import ContactEvent
 from .supports import fit_seated
+
+CONTACT_TOLERANCE_M = 0.001  # an arm stops when it would go further than this into anything
+ARM_SEGMENTS = ("upper_arm", "forearm", "hand")  # the order of eyehand.collision.arm_capsules
 
 if TYPE_CHECKING:
     from ..vision.observation import Observation
@@ -214,6 +224,7 @@ class Agent:
         self.heard: list = []  # (AuditoryObservation, heard place in world (3,)), for summary.json
         self.requests: list[ReachRequest] = []
         self.events: list = []  # (time, kind, object_name) of non-body objects, for summary.json
+        self.contacts: list[ContactEvent] = []  # where an arm stopped against something
         self.body_ids: np.ndarray = np.zeros(0, dtype=np.int64)
         self.body_frames: np.ndarray = np.zeros(0, dtype=np.int64)
         self.head_id = 0
@@ -421,6 +432,15 @@ class Agent:
         st.moved = True
 
     # ------------------------------------------------------------------ geometry helpers
+    @property
+    def grasp_standoff(self) -> float:
+        """How far the palm point stays off the surface it grasps, m: the hand is a straight rigid
+        capsule in line with the forearm, so its far end (the fingers) meets the surface first; the
+        palm point stops where that end touches (its offset past the palm point plus its radius)."""
+        cap = next(c for c in self.model.capsules if c.segment == "hand_r")
+        palm = abs(self.params.palm_in_hand(self.model)[2])
+        return max(abs(cap.p0[2]), abs(cap.p1[2])) - palm + cap.radius
+
     def shoulder_in_world(self, side: Side) -> np.ndarray:
         return shoulder2world(self.model, self.state.frames2world, side)[:3, 3].copy()
 
@@ -593,6 +613,8 @@ class Agent:
             self._onset(OnsetKind.HEAD, r)
         forward_kinematics(self.model, q, st.root2world, out=st.frames2world)
         st.eye2world = eye2world(self.model, st.frames2world)
+        if st.motor.arms:
+            self._guard_arms(t, t_next)
 
     def update_memory_frame(self) -> None:
         """Re-express the memory in the view frame the body moved to this tick."""
@@ -630,7 +652,7 @@ class Agent:
         elif isinstance(c, Retract):
             q7_rest = st.q_rest[motor.chain(c.side).joint_indices]
             dist = float(np.linalg.norm(self.hand_point_in_world(c.side) - self._rest_hand_point(c.side)))
-            motor.plan_arm(t, c.side, q7_rest, motor.fitts(dist, width=self.params.retract_width), st.q)
+            self._plan_arm(t, c.side, q7_rest, motor.fitts(dist, width=self.params.retract_width))
         elif isinstance(c, Lean):
             motor.lean(t, c.lateral, st.q)
         elif isinstance(c, Finish):
@@ -641,6 +663,80 @@ class Agent:
             r.enter(Phase.DONE, t)
         else:
             raise TypeError(f"unknown command {c!r}")
+
+    def _plan_arm(self, t: float, side: Side, q7_goal: np.ndarray, duration: float, target_id: int | None = None):
+        """Plan an arm movement around the obstacles the agent knows (its memory's objects and the
+        other bodies; the target left out). A reach whose plan fails keeps the direct movement (the
+        contact guard stops it at the first contact) and its goal's status becomes ``blocked``."""
+        st, motor = self.state, self.state.motor
+        chain = motor.chain(side)
+        q7_goal = np.clip(q7_goal, chain.lower, chain.upper)
+        sh2w = shoulder2world(self.model, st.frames2world, side)
+        known = set(self.memory.known_ids())
+        geo = self.world.geometry
+        obstacles = geo.near(sh2w[:3, 3], self.name, known_ids=known)
+        status = motor.plan_arm(t, side, q7_goal, duration, st.q, shoulder2world=sh2w, obstacles=obstacles)
+        if target_id is not None and status == "goal_in_collision":
+            # the goal touches the target itself (the grasp, or motor noise past its surface): the
+            # path still goes round it (it was an obstacle above); only the goal may touch it
+            obstacles = geo.near(sh2w[:3, 3], self.name, known_ids=known, exclude_ids=(target_id,))
+            status = motor.plan_arm(t, side, q7_goal, duration, st.q, shoulder2world=sh2w, obstacles=obstacles)
+        if target_id is not None and status in ("goal_in_collision", "no_path"):
+            motor.goal_status = "blocked"
+        return status
+
+    def _guard_arms(self, t_prev: float, t_next: float) -> None:
+        """Stop a moving arm at its first contact with anything (the truth, seen or not): the
+        posture where it touches, found by bisection on the trajectory between the ticks."""
+        st, motor = self.state, self.state.motor
+        for side, traj in list(motor.arms.items()):
+            if t_next > traj.t_end + 1e-9 or t_next <= traj.t0:
+                continue
+            chain = motor.chain(side)
+            sh2w = shoulder2world(self.model, st.frames2world, side)
+            held = () if self._held_by(side) is None else (self._held_by(side),)
+            obs = self.world.geometry.near(sh2w[:3, 3], self.name, exclude_ids=held)
+            if len(obs) == 0:
+                continue
+
+            def clearance(tt: float, sh2w=sh2w, traj=traj, chain=chain, obs=obs):
+                q7 = np.clip(traj.position_at(tt), chain.lower, chain.upper)
+                P0, P1, R = arm_capsules(self.model, side, sh2w, q7)
+                c = capsule_clearance(P0.reshape(-1, 3), P1.reshape(-1, 3), R, obs)
+                return q7, c
+
+            q7, c = clearance(t_next)
+            if c.min() >= -CONTACT_TOLERANCE_M:
+                continue
+            lo, hi = max(t_prev, traj.t0), t_next  # clear at lo (the guard held it there), touching at hi
+            q_lo, c_lo = clearance(lo)
+            if c_lo.min() < -CONTACT_TOLERANCE_M:  # already touching there (the trunk moved it in): hold
+                hi = lo
+            for _ in range(8):
+                if hi - lo < 1e-4:
+                    break
+                mid = 0.5 * (lo + hi)
+                qm, cm = clearance(mid)
+                if cm.min() < -CONTACT_TOLERANCE_M:
+                    hi = mid
+                else:
+                    lo, q_lo = mid, qm
+            motor.stop_arm(lo, side, q_lo)
+            st.q[chain.joint_indices] = q_lo
+            P0, P1, R = arm_capsules(self.model, side, sh2w, q7)
+            D = capsule_distances(P0.reshape(-1, 3), P1.reshape(-1, 3), R, obs)  # (3 segments, m obstacles) at the touching posture
+            k, j = np.unravel_index(int(np.argmin(D)), D.shape)
+            seg = ARM_SEGMENTS[int(k)] + ("_r" if side == "right" else "_l")
+            oid = int(obs.ids[int(j)])
+            ev = ContactEvent(float(lo), seg, oid, float(-c.min()), oid in set(self.memory.known_ids()))
+            self.contacts.append(ev)
+            self.world.notify_event(self.name, ev, self.world.name_of(oid))
+            forward_kinematics(self.model, st.q, st.root2world, out=st.frames2world)
+            st.eye2world = eye2world(self.model, st.frames2world)
+
+    def _held_by(self, side: Side) -> int | None:
+        """The object the hand holds (None: holding is not modelled yet)."""
+        return None
 
     def _note_gaze_onset(self) -> None:
         r = self.state.reach.request
@@ -699,10 +795,12 @@ class Agent:
         motor.goal_foveal = foveal
         if g is None:  # the policy starts a visual reach only for a believed target
             raise RuntimeError(f"agent {self.name!r}: visual reach for object {object_id} it does not believe in")
-        res = motor.solve(g, st.frames2world, side, "visual", self.params.corrector)
-        motor.goal_in_world, motor.goal_status = g, motor.goal_status_of(res, g, st.frames2world, side)
-        dist = float(np.linalg.norm(self.hand_point_in_world(side) - g))
-        motor.plan_arm(t, side, self._noisy(res.q, side, t), motor.fitts(dist), st.q)
+        aim = palm_aim(g, self.shoulder_in_world(side), self.grasp_standoff)
+        res = motor.solve(aim, st.frames2world, side, "visual", self.params.corrector)
+        motor.goal_surface = g
+        motor.goal_in_world, motor.goal_status = aim, motor.goal_status_of(res, aim, st.frames2world, side)
+        dist = float(np.linalg.norm(self.hand_point_in_world(side) - aim))
+        self._plan_arm(t, side, self._noisy(res.q, side, t), motor.fitts(dist), object_id)
         self._note_hand_onset(t)
         # the eyes go on to the grasp point: the same saccade's goal when it is near (no new latency)
         if not st.gaze.refine(g, np.radians(2.0 * self.params.fovea_deg)):
@@ -719,16 +817,19 @@ class Agent:
             return
         g, occluded, foveal = self._perceived_grasp(object_id, side, t, robust_to_cuts=not motor.goal_foveal)
         if g is None or (occluded and motor.goal_foveal) or (motor.goal_foveal and not foveal):
-            g = motor.goal_in_world  # keep a foveal estimate over a cut or a peripheral one
+            g = motor.goal_surface  # keep a foveal estimate over a cut or a peripheral one
         else:
             motor.goal_foveal = foveal
-        res = motor.solve(g, st.frames2world, side, "visual", self.params.corrector)
+        assert g is not None  # the correction follows a visual reach, which set a surface goal
+        aim = palm_aim(g, self.shoulder_in_world(side), self.grasp_standoff)
+        res = motor.solve(aim, st.frames2world, side, "visual", self.params.corrector)
         assert motor.arm is not None  # the correction follows the visual reach's plan
         if np.max(np.abs(res.q - motor.arm.goal)) < 1e-4:
             return
-        motor.goal_in_world, motor.goal_status = g, motor.goal_status_of(res, g, st.frames2world, side)
+        motor.goal_surface = g
+        motor.goal_in_world, motor.goal_status = aim, motor.goal_status_of(res, aim, st.frames2world, side)
         remaining = motor.arm.t0 + motor.arm.duration - t
-        motor.plan_arm(t, side, self._noisy(res.q, side, t), max(remaining, self.params.correction_duration), st.q)
+        self._plan_arm(t, side, self._noisy(res.q, side, t), max(remaining, self.params.correction_duration), object_id)
 
     def _reach_from_memory(self, object_id: int, side: Side, t: float) -> None:
         st, motor = self.state, self.state.motor
@@ -737,11 +838,14 @@ class Agent:
             s = self.memory.sample_position(object_id, self.rng, t)
             if s is not None:
                 p_aim = apply(st.eye2world, np.asarray(s, dtype=float))
-        g = remembered_grasp_point(p_aim, motor.half_width, self.shoulder_in_world(side))
-        res = motor.solve(g, st.frames2world, side, "memory", None)
-        motor.goal_in_world, motor.goal_status = g, motor.goal_status_of(res, g, st.frames2world, side)
-        dist = float(np.linalg.norm(self.hand_point_in_world(side) - g))
-        motor.plan_arm(t, side, self._noisy(res.q, side, t), motor.fitts(dist), st.q)
+        sh = self.shoulder_in_world(side)
+        g = remembered_grasp_point(p_aim, motor.half_width, sh)
+        aim = palm_aim(g, sh, self.grasp_standoff)
+        res = motor.solve(aim, st.frames2world, side, "memory", None)
+        motor.goal_surface = g
+        motor.goal_in_world, motor.goal_status = aim, motor.goal_status_of(res, aim, st.frames2world, side)
+        dist = float(np.linalg.norm(self.hand_point_in_world(side) - aim))
+        self._plan_arm(t, side, self._noisy(res.q, side, t), motor.fitts(dist), object_id)
         self._note_hand_onset(t)
 
     def _gaze_point(self, p_in_world: np.ndarray, t: float) -> None:

@@ -12,13 +12,16 @@ import numpy as np
 
 from ..behaviour.params import BehaviourParams
 from ..body import BodyModel, arm_forward_kinematics, shoulder2world
-from ..motion import Trajectory, fitts_duration
+from ..collision import Obstacles
+from ..motion import Trajectory, ViaTrajectory, fitts_duration
+from ..planning import PlannerParams, plan_arm_path
 from ..reach import ReachResult, solve_reach
 from ..transforms import apply, invert
 from ..types import ArmModel, Corrector, Side
 
 LEAN_FLEXION_RAD = np.radians(10.0)  # a little forward flexion while leaning sideways
 PALM_REACHED_M = 0.01  # a plan whose palm lands this close to the goal reaches it
+TIGHT_CLEARANCE_M = 0.008  # the second try's margin: between a glass and the table, say
 
 
 class Motor:
@@ -28,11 +31,15 @@ class Motor:
     def __init__(self, model: BodyModel, params: BehaviourParams):
         self.model = model
         self.params = params
-        self.arms: dict[Side, Trajectory] = {}
+        self.arms: dict[Side, Trajectory | ViaTrajectory] = {}
+        self.planner = PlannerParams()  # the clearance margin kept along a path (a few cm)
+        self.planner_tight = PlannerParams(clearance_m=TIGHT_CLEARANCE_M)  # where the margin leaves no path
+        self.plans = 0  # arm movements planned around obstacles (for the cost report)
         self.arm_side: Side | None = None
         self.spine: Trajectory | None = None
         self.spine_idx = np.array([model.index("spine_lateral"), model.index("spine_flexion")])
-        self.goal_in_world: np.ndarray | None = None  # where the reach aims, as the agent believes
+        self.goal_in_world: np.ndarray | None = None  # where the palm point aims, as the agent believes
+        self.goal_surface: np.ndarray | None = None  # the grasp point on the surface it aims at
         self.goal_status: str | None = None
         self.goal_foveal = False  # the goal came from a foveal look (not the peripheral box centre)
         self.half_width = 0.0  # of the current target, m (for Fitts' law)
@@ -46,7 +53,7 @@ class Motor:
         return c
 
     @property
-    def arm(self) -> Trajectory | None:
+    def arm(self) -> Trajectory | ViaTrajectory | None:
         """The reaching arm's trajectory (None before any plan)."""
         return None if self.arm_side is None else self.arms.get(self.arm_side)
 
@@ -73,10 +80,51 @@ class Motor:
         q7 = q[self.chain(side).joint_indices].copy()
         return q7, np.zeros(7), np.zeros(7)
 
-    def plan_arm(self, t: float, side: Side, q7_goal: np.ndarray, duration: float, q: np.ndarray) -> None:
+    def plan_arm(
+        self,
+        t: float,
+        side: Side,
+        q7_goal: np.ndarray,
+        duration: float,
+        q: np.ndarray,
+        *,
+        shoulder2world: np.ndarray | None = None,
+        obstacles: Obstacles | None = None,
+    ) -> str:
+        """Plan the arm from its current state to rest at ``q7_goal`` in ``duration`` s. With
+        ``obstacles`` (and the shoulder frame), around them (:func:`eyehand.planning.plan_arm_path`):
+        returns the plan's status (``straight``, ``via``, or ``goal_in_collision`` / ``no_path``,
+        when the direct movement is kept and the contact guard stops it at the first contact)."""
         q0, v0, a0 = self.arm_state(t, side, q)
-        self.arms[side] = Trajectory(q0, q7_goal, duration, t0=t, velocity=v0, acceleration=a0)
+        status = "straight"
+        traj: Trajectory | ViaTrajectory = Trajectory(q0, q7_goal, duration, t0=t, velocity=v0, acceleration=a0)
+        if obstacles is not None and len(obstacles) and shoulder2world is not None:
+            for params in (self.planner, self.planner_tight):  # the margin first, then a tight squeeze
+                path = plan_arm_path(
+                    self.model,
+                    side,
+                    shoulder2world,
+                    q0,
+                    q7_goal,
+                    obstacles,
+                    params,
+                    velocity=v0,
+                    acceleration=a0,
+                    duration=duration,
+                )
+                status = path.status
+                self.plans += 1
+                if path.ok:
+                    traj = path.trajectory(duration, t0=t)
+                    break
+        self.arms[side] = traj
         self.arm_side = side
+        return status
+
+    def stop_arm(self, t: float, side: Side, q7: np.ndarray) -> None:
+        """Hold the arm at ``q7`` from ``t`` (a contact stopped it) until its plan would have ended."""
+        traj = self.arms[side]
+        self.arms[side] = Trajectory(q7, q7, max(traj.t_end - t, 1e-3), t0=t)
 
     def fitts(self, distance: float, width: float | None = None) -> float:
         """Movement time for ``distance`` m to a target ``width`` m wide (default: the target's)."""

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..behaviour.grasp import true_grasp_point
+from ..behaviour.grasp import palm_aim, true_grasp_point
 from ..behaviour.phases import ReachRequest
 from ..scene import Scene
 
@@ -25,12 +25,14 @@ class Referee:
         return self.scene.pose(object_id)[:3, 3].copy()
 
     def grasp_error(self, agent, request: ReachRequest) -> float | None:
-        """True distance (m) of the reaching hand's palm point to the target's grasp point (None
+        """True distance (m) of the reaching hand's palm point to where it grasps the target: the
+        grasp standoff out from the true grasp point, like the agent's own aim (None
         when no hand is chosen yet or the target has left the scene)."""
         oid = request.target_id
         if request.hand is None or oid not in self.scene:
             return None
         obj = self.scene.get(oid)
-        g = true_grasp_point(obj, self.scene.pose(oid), agent.shoulder_in_world(request.hand))
+        sh = agent.shoulder_in_world(request.hand)
+        g = palm_aim(true_grasp_point(obj, self.scene.pose(oid), sh), sh, agent.grasp_standoff)
         err = float(np.linalg.norm(agent.hand_point_in_world(request.hand) - g))
         return err if np.isfinite(err) else None

@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..body import BodyModel, forward_kinematics, seated_posture
+from ..body import BodyModel, capsules_in_world, forward_kinematics, seated_posture
 from ..transforms import apply, heading2world
 
 FOREARM_REST_Y_FRACTION = 0.20  # where the table must be under the forearms: this fraction of height in front
+REST_CLEARANCE_M = 0.08  # a resting arm keeps this clear of the objects on its table (a hand off the glass)
+REST_ROTATIONS_RAD = tuple(np.radians([20.0, 30.0, 10.0, 40.0, 0.0, 50.0, 60.0]))  # preferred first
+ARM_SEGMENTS = {s: (f"upper_arm_{s}", f"forearm_{s}", f"hand_{s}") for s in ("r", "l")}
 
 
 def _top_under(scene, points_xy: np.ndarray, z_lo: float, z_hi: float, exclude_owner=None):
@@ -44,12 +47,38 @@ def fit_seated(scene, model: BodyModel, xy, heading: float):
     rest_xy = np.array([apply(body2world, np.array([s * sx, fy, 0.0]))[:2] for s in (1.0, -1.0)])
     table = _top_under(scene, rest_xy, root_z, shoulder_z)
     q = q0
-    if table is not None:
-        q, root_z = seated_posture(model, seat_top=seat_top, table_top=table[0])
     root2world = heading2world((xy[0], xy[1], root_z), heading)
-    if table is not None:  # keep it only if the wrists really lie over the table
-        F = forward_kinematics(model, q, root2world)
-        wrists = np.array([F[model.segments[f"hand_{s}"]][:2, 3] for s in ("r", "l")])
-        if _top_under(scene, wrists, table[0] - 1e-6, table[0] + 1e-6) is None:
+    if table is not None:
+        q = _clear_rest_on_table(scene, model, seat_top, table, root2world)
+        if q is None:
             q, table = q0, None
     return q, root2world, (None if seat is None else seat[1]), (None if table is None else table[1])
+
+
+def _clear_rest_on_table(scene, model: BodyModel, seat_top, table, root2world):
+    """Forearms on the table, each turned inward as little as keeps its arm ``REST_CLEARANCE_M``
+    clear of what stands on the table (a glass where the hand would lie); None if the wrists would
+    not lie over the table."""
+    from ..collision import Obstacles, capsule_clearance  # the world layer's geometry queries
+
+    others = [o.object_id for o in scene.objects if o.owner is None and o.name != table[1]]
+    obstacles = Obstacles.from_scene(scene, ids=others)
+    caps = {s: [i for i, c in enumerate(model.capsules) if c.segment in ARM_SEGMENTS[s]] for s in ("r", "l")}
+    chosen = []
+    for k, s in enumerate(("r", "l")):
+        for rot in REST_ROTATIONS_RAD:
+            r2 = (rot, 0.0) if k == 0 else (0.0, rot)
+            q, _ = seated_posture(model, seat_top=seat_top, table_top=table[0], shoulder_rotation=r2)
+            F = forward_kinematics(model, q, root2world)
+            wrist = F[model.segments[f"hand_{s}"]][:2, 3][None]
+            if _top_under(scene, wrist, table[0] - 1e-6, table[0] + 1e-6) is None:
+                continue
+            P0, P1, R = capsules_in_world(model, F)
+            idx = caps[s]
+            if len(obstacles) == 0 or capsule_clearance(P0[idx], P1[idx], R[idx], obstacles).min() >= REST_CLEARANCE_M:
+                chosen.append(rot)
+                break
+        else:
+            return None
+    q, _ = seated_posture(model, seat_top=seat_top, table_top=table[0], shoulder_rotation=(chosen[0], chosen[1]))
+    return q

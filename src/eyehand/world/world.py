@@ -37,6 +37,7 @@ from ..validate import (
 from .agent import Agent
 from .event_truth import EventTruth
 from .eyes import Eyes
+from .contacts import WorldGeometry
 from .referee import Referee
 from .script import Script
 from .sounds import SoundField
@@ -98,6 +99,7 @@ class World:
         self.steps = 0
         self.scene = Scene()
         self.referee = Referee(self.scene)
+        self.geometry = WorldGeometry(self.scene)  # collision geometry for planning and contacts
         self._agents: dict[str, Agent] = {}
         self.scheduler = AttentionScheduler(self.dt)
         self._eyes = Eyes(renderer, camera)

@@ -1,0 +1,78 @@
+"""The world's collision geometry for the agents: what an arm must avoid, and what it bumps into.
+
+One :class:`WorldGeometry` per world packs every scene object (body segments included) into
+:class:`eyehand.collision.Obstacles` once per geometry change and re-poses them at most once per
+tick, when an agent first asks. An agent asks for the obstacles near it:
+
+- to **plan** an arm movement (:mod:`eyehand.planning`), only what it knows: the objects its memory
+  holds (seen at some time) and the other bodies; the target is left out (the hand goes to it);
+- to **guard** a movement, everything (the truth): an arm stops at the first contact, which is
+  reported as a :class:`ContactEvent` (an obstacle it had never seen, or one its plan did not
+  expect, such as the table under a remembered glass that was not where memory had it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..collision import Obstacles
+
+NEAR_M = 1.6  # obstacles whose bounding sphere comes this close to the shoulder midpoint are considered
+
+
+@dataclass(frozen=True)
+class ContactEvent:
+    """An arm stopped against something at ``time`` (s): ``segment`` of the agent's body, the
+    ``object_id`` it touched, ``depth_m`` how far the unguarded movement would have gone in, and
+    whether the agent ``expected`` it (the object was among its planning obstacles)."""
+
+    time: float
+    segment: str
+    object_id: int
+    depth_m: float
+    expected: bool
+
+    @property
+    def kind(self) -> str:  # the event stream's kind column (telemetry's events.csv)
+        return "contact"
+
+
+class WorldGeometry:
+    """Packed obstacles of a scene, rebuilt on ``geometry_version``, re-posed on ``pose_version``."""
+
+    def __init__(self, scene):
+        self.scene = scene
+        self._geometry_version = -1
+        self._pose_version = -1
+        self._all = Obstacles.empty()
+        self._owner = np.zeros(0, dtype=object)  # agent name per obstacle, "" for objects
+        self._slots = np.zeros(0, dtype=np.int64)
+
+    def _refresh(self) -> Obstacles:
+        sc = self.scene
+        if sc.geometry_version != self._geometry_version:
+            self._all = Obstacles.from_scene(sc)
+            self._owner = np.array([o.owner[0] if o.owner is not None else "" for o in sc.objects], dtype=object)
+            self._slots = np.arange(len(sc.objects), dtype=np.int64)
+            self._geometry_version = sc.geometry_version
+            self._pose_version = sc.pose_version
+        elif sc.pose_version != self._pose_version:
+            self._all = self._all.with_poses(sc.poses)
+            self._pose_version = sc.pose_version
+        return self._all
+
+    def near(self, p_in_world, agent_name: str, *, known_ids=None, exclude_ids=()) -> Obstacles:
+        """Obstacles within ``NEAR_M`` of ``p_in_world`` that are not ``agent_name``'s own body nor in
+        ``exclude_ids``; with ``known_ids`` (a set), only those objects and other bodies."""
+        allobs = self._refresh()
+        if len(allobs) == 0:
+            return allobs
+        d = np.linalg.norm(allobs.centre - np.asarray(p_in_world, dtype=float), axis=1) - allobs.bound
+        keep = (d < NEAR_M) & (self._owner != agent_name)
+        if exclude_ids:
+            keep &= ~np.isin(allobs.ids, np.fromiter(exclude_ids, dtype=np.int64))
+        if known_ids is not None:
+            keep &= (self._owner != "") | np.isin(allobs.ids, np.fromiter(known_ids, dtype=np.int64))
+        return allobs.subset(keep)
