@@ -116,6 +116,35 @@ class Finish:
     status: Status
 
 
+@dataclass(frozen=True)
+class Grasp:
+    """Close hand ``side`` on the request's target: the world makes it a hold when the palm touches
+    the object and no other hand holds it (the result comes back through the body sense)."""
+
+    request: ReachRequest
+    side: Side
+
+
+@dataclass(frozen=True)
+class MoveHeld:
+    """Move hand ``side`` (holding, or about to let go) so that the held object goes to ``goal``:
+    ``lift`` (up ``params.lift_m`` from where it is), ``mouth`` (its rim ``params.mouth_forward_m``
+    in front of the mouth), ``hold`` (back to where it was lifted to), ``above`` (``params.carry_m``
+    above ``place``), ``place`` (its base on ``place``), ``clear`` (the open hand up and back off
+    the released object). ``place``: world m."""
+
+    side: Side
+    goal: str
+    place: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Release:
+    """Open hand ``side``: the held object is let go and stands where it is."""
+
+    side: Side
+
+
 Command = (
     EnterPhase
     | SetHand
@@ -129,4 +158,7 @@ Command = (
     | Retract
     | Lean
     | Finish
+    | Grasp
+    | MoveHeld
+    | Release
 )

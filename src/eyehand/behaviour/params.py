@@ -53,12 +53,31 @@ class BehaviourParams:
     sample_memory: bool = True  # draw the memory target from the memory's uncertainty
     attention_reach: str = "normal"
     attention_check: str = "active"
+    # grasping (docs/grasping.md): Jeannerod 1984's grip, and the hold, drink and put-down moves
+    grip_margin: float = 0.025  # peak aperture = perceived width + this, m
+    grip_peak_fraction: float = 0.65  # of the movement time
+    grasp_s: float = 0.12  # the fingers settle on the object, s
+    lift_m: float = 0.06  # a picked-up object goes this far up, m
+    carry_m: float = 0.08  # above the put-down place before lowering (the base clears the surface), m
+    mouth_forward_m: float = 0.05  # the rim of a glass this far in front of the mouth, m
+    drink_s: float = 1.0  # the glass held at the mouth, s
+    release_s: float = 0.15  # the hand opens, s
+    hold_duration: float = 0.6  # a lift, a lowering or a short carry takes at least this long, s
 
     def __post_init__(self) -> None:
         # a NaN or negative time here would leave a request waiting for ever: reject it now
         for name in ("hand_delay", "retarget_radius", "fitts_a", "fixation_s", "motor_noise"):
             setattr(self, name, check_nonnegative(name, getattr(self, name)))
-        for name in ("correction_duration", "fitts_b", "min_duration", "retract_width", "lean_duration"):
+        for name in ("grip_margin", "grasp_s", "lift_m", "carry_m", "mouth_forward_m", "drink_s", "release_s"):
+            setattr(self, name, check_nonnegative(name, getattr(self, name)))
+            if getattr(self, name) > 60.0:
+                raise ValueError(f"{name} must be at most 60 (s or m), got {getattr(self, name)!r}")
+        if self.grip_margin > 0.1 or self.lift_m > 0.5 or self.carry_m > 0.5 or self.mouth_forward_m > 0.3:
+            raise ValueError(
+                f"grip_margin (<= 0.1 m), lift_m, carry_m (<= 0.5 m) and mouth_forward_m (<= 0.3 m) must be "
+                f"hand-sized, got {self.grip_margin!r}, {self.lift_m!r}, {self.carry_m!r}, {self.mouth_forward_m!r}"
+            )
+        for name in ("correction_duration", "fitts_b", "min_duration", "retract_width", "lean_duration", "hold_duration"):
             setattr(self, name, check_positive(name, getattr(self, name)))
         for name in (
             "hand_delay",
@@ -73,6 +92,7 @@ class BehaviourParams:
                 raise ValueError(f"{name} must be at most 60 s, got {getattr(self, name)!r}")
         for name, lo, hi in (
             ("correction_start", 0.0, 1.0),
+            ("grip_peak_fraction", 0.05, 0.95),
             ("palm_offset_fraction", 0.0, 1.0),
             ("lean_deg", -90.0, 90.0),
             ("fovea_deg", 0.0, 90.0),

@@ -19,6 +19,12 @@ class Phase(StrEnum):
     LOOK_AROUND = "look_around"  # remembered place covered: lean to look from another angle
     RETRACT = "retract"  # arm back to rest
     SEARCH = "search"  # head scan over +-90 deg of the chest's forward direction
+    GRASP = "grasp"  # the hand closes on the object (docs/grasping.md)
+    LIFT = "lift"  # the held object goes up a few cm
+    DRINK = "drink"  # a held glass to the mouth, a pause there
+    CARRY = "carry"  # the held object to a hold posture or above the place it is put down on
+    PLACE = "place"  # lowered onto the surface
+    RELEASE = "release"  # the hand opens: the object stands on its own
     DONE = "done"
 
 
@@ -27,6 +33,14 @@ class Status(StrEnum):  # str() and format() give the value: 'reached', not 'Sta
     NOT_FOUND = "not_found"
     OUT_OF_REACH = "out_of_reach"
     CANCELLED = "cancelled"
+    HELD = "held"  # pick_up, drink: the object is in the hand at the end
+    PLACED = "placed"  # put_down: the object stands at the place, released
+    TAKEN = "taken"  # another agent holds the object: seen in its hand, or felt held when grasping
+
+
+ACTIONS = ("reach", "pick_up", "drink", "put_down")
+"""What a request asks for: a plain reach, reach + grasp + lift, the held glass to the mouth and
+back, the held object put down at a place (docs/grasping.md)."""
 
 
 @dataclass(eq=False)
@@ -65,6 +79,14 @@ class ReachRequest:
     gaze_onset: float | None = None  # the first saccade's onset for this request, s
     head_onset: float | None = None  # when the head started to turn with it (None: it did not)
     hand_onset: float | None = None  # when the arm started to move, s
+    action: str = "reach"  # one of ACTIONS
+    place: tuple[float, float, float] | None = None  # put_down: the object's base goes there, world m
+    grip: dict | None = None  # a grasping reach: peak aperture (m), its time fraction, the width closed to
+
+    @property
+    def grasps(self) -> bool:
+        """The reach ends in a grasp (``pick_up``)."""
+        return self.action == "pick_up"
 
     @property
     def done(self) -> bool:
@@ -90,7 +112,7 @@ class ReachRequest:
         return [p.value for _, p in self.timeline]
 
     def as_dict(self) -> dict:
-        return {
+        out = {
             "target": self.target,
             "hand": self.hand,
             "status": None if self.status is None else self.status.value,
@@ -105,3 +127,10 @@ class ReachRequest:
                 for k, v in (("gaze", self.gaze_onset), ("head", self.head_onset), ("hand", self.hand_onset))
             },
         }
+        if self.action != "reach":  # plain reaches keep their summary as it was
+            out["action"] = self.action
+            if self.place is not None:
+                out["place"] = [round(float(v), 6) for v in self.place]
+            if self.grip is not None:
+                out["grip"] = {k: None if v is None else round(float(v), 6) for k, v in self.grip.items()}
+        return out

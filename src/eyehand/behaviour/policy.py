@@ -35,6 +35,16 @@ Rules (every decision uses the agent's own percept, memory and body sense):
    next saccade is asked for one latency before), attention active; found: rule 1; not found
    after the sweep: ``not_found``, gaze and arm back to rest.
 
+4. **Grasping** (docs/grasping.md): a ``pick_up`` request is a reach that ends in ``grasp`` (the
+   hand closes on the object; the world makes it a hold when the palm touches it) and ``lift``
+   (up ``lift_m``), status ``held``. ``drink``: ``drink`` (the held glass to the mouth, a pause of
+   ``drink_s``), ``carry`` (back to where it was lifted to), ``held``. ``put_down``: ``carry``
+   (above the place), ``place`` (the base onto it), ``release``, ``retract``, ``placed``.
+   **Taken**: while reaching, the target is seen at another agent's hand and away from where it
+   was when the request started (or the grasp feels it held by another hand): ``retract``, then
+   status ``taken``. The agent does not wait for it to come back: a held glass is not free again
+   until it is put down, and the caller can ask again.
+
 Hand: the requested one, else the side of the believed target in the body frame (within 5 cm of
 the midline: the dominant hand). When a request ends, attention returns to the level the agent had
 when it started.
@@ -50,6 +60,9 @@ import numpy as np
 from ..memory.base import Visibility
 from .commands import (
     AddNote,
+    Grasp,
+    MoveHeld,
+    Release,
     Command,
     EnterPhase,
     Finish,
@@ -71,6 +84,8 @@ from .senses import Senses, Side, believed_in_world
 EPS_TIME = 1e-9  # s: a phase due "at" t fires on the tick whose time rounds to t
 MIDLINE_M = 0.05  # targets this close to the body's midline go to the dominant hand
 PLAN_MISS_M = 0.005  # the correction phase re-aims when the plan would miss the goal by more
+TAKEN_MOVE_M = 0.02  # seen at another's hand and this far from where it was: taken
+REACHING = (Phase.LOOK, Phase.VISUAL_REACH, Phase.CORRECTION, Phase.MEMORY_REACH, Phase.LOOK_AROUND)
 
 
 @dataclass(frozen=True)
@@ -128,6 +143,8 @@ class ReachState:
     arm_started: bool = False
     fixations: tuple[tuple[float, float], ...] = ()
     fixation_requested_at: float | None = None
+    target_start: tuple[float, float, float] | None = None
+    pause_until: float | None = None
 
     @property
     def idle(self) -> bool:
@@ -191,8 +208,27 @@ class _Step:
 
     def has_arm_plan(self) -> bool:
         return self.senses.body.arm_plan is not None or any(
-            isinstance(c, (ReachVisually, ReachFromMemory, Retract)) for c in self.out
+            isinstance(c, (ReachVisually, ReachFromMemory, Retract, MoveHeld)) for c in self.out
         )
+
+    def holding(self, object_id: int | None = None) -> bool:
+        """Hand ``self.hand`` holds ``object_id`` (any object when None), by touch."""
+        return any(
+            side == self.s.hand and (object_id is None or oid == object_id) for side, oid in self.senses.body.held
+        )
+
+    def arm_done(self) -> bool:
+        arm = self.senses.body.arm_plan
+        return arm is None or self.t >= arm[0] + arm[1] - EPS_TIME
+
+    def taken_seen(self) -> bool:
+        """The target is seen at another agent's hand, away from where it was at the request."""
+        s, r = self.s, self.r
+        seen_in_other_hand = getattr(self.senses, "seen_in_other_hand", None)
+        if s.target_start is None or seen_in_other_hand is None or not seen_in_other_hand(r.target_id):
+            return False
+        p = believed_in_world(self.senses, r.target_id)
+        return p is not None and float(np.linalg.norm(p - np.asarray(s.target_start))) > TAKEN_MOVE_M
 
     def has_spine_plan(self) -> bool:
         return self.senses.body.spine_planned or any(isinstance(c, Lean) for c in self.out)
@@ -282,7 +318,12 @@ class _Step:
         self.unlean()
         if self.s.attention_before is not None:
             self.set_attention(self.s.attention_before)
-        if status != Status.REACHED and self.s.hand is not None and self.has_arm_plan():
+        if (
+            status not in (Status.REACHED, Status.HELD)
+            and self.s.hand is not None
+            and self.has_arm_plan()
+            and not self.holding()  # a cancelled carry keeps the object in the hand where it is
+        ):
             self.emit(Retract(self.s.hand))
         self.s = replace(self.s, request=None, phase=Phase.DONE, t_phase=self.t, pending=False)
 
@@ -407,6 +448,11 @@ class _Step:
             return
         if s.pending:
             self.s = replace(s, pending=False)
+            if r.action in ("drink", "put_down"):
+                self.start_held_action()
+                return
+            b = believed_in_world(self.senses, r.target_id)
+            self.s = replace(self.s, target_start=None if b is None else (float(b[0]), float(b[1]), float(b[2])))
             if s.hand is None:
                 self.set_hand(self.choose_hand(r.target_id))
             if self.senses.seen_now(r.target_id) is not None:
@@ -417,6 +463,11 @@ class _Step:
                 self.start_search()
             return
         ph = s.phase
+        if ph in REACHING and self.taken_seen():
+            self.note("taken")
+            self.unlean()
+            self.start_retract(Status.TAKEN)
+            return
         if ph in (Phase.LOOK, Phase.VISUAL_REACH, Phase.CORRECTION):
             b = self.senses.memory.believed(r.target_id)
             if b is not None and b.visibility == Visibility.ABSENT:
@@ -436,7 +487,11 @@ class _Step:
             assert arm is not None
             if t >= arm[0] + arm[1] - EPS_TIME:
                 out = self.senses.body.goal_status == "out_of_reach"
-                self.finish(Status.OUT_OF_REACH if out else Status.REACHED)
+                if r.grasps and not out:
+                    self.enter(Phase.GRASP)
+                    self.emit(Grasp(r, self.side))
+                else:
+                    self.finish(Status.OUT_OF_REACH if out else Status.REACHED)
             elif t > s.t_phase + p.correction_duration + EPS_TIME:
                 pass  # re-aims only within the correction window: the movement ends
             elif not self.senses.body.goal_foveal and self.senses.seen_now(r.target_id) is not None:
@@ -457,6 +512,72 @@ class _Step:
                     self.finish(nxt)
         elif ph == Phase.SEARCH:
             self.search()
+        elif ph in (Phase.GRASP, Phase.LIFT, Phase.DRINK, Phase.CARRY, Phase.PLACE, Phase.RELEASE):
+            self.hold_rules(ph)
+
+    # --- grasping (rule 4)
+    def start_held_action(self) -> None:
+        r = self.r
+        if not self.holding(r.target_id):
+            self.note("not_holding")
+            self.finish(Status.CANCELLED)
+            return
+        if r.action == "drink":
+            self.enter(Phase.DRINK)
+            self.emit(MoveHeld(self.side, "mouth"))
+        else:
+            self.enter(Phase.CARRY)
+            self.emit(MoveHeld(self.side, "above", r.place))
+        self.s = replace(self.s, pause_until=None)
+
+    def hold_rules(self, ph: Phase) -> None:
+        r, p, body = self.r, self.p, self.senses.body
+        if ph == Phase.GRASP:
+            if self.t < self.s.t_phase + p.grasp_s - EPS_TIME:
+                return
+            if body.grasp_result == "held" and self.holding(r.target_id):
+                self.enter(Phase.LIFT)
+                self.emit(MoveHeld(self.side, "lift"))
+            elif body.grasp_result == "held_by_other":
+                self.note("taken")
+                self.unlean()
+                self.start_retract(Status.TAKEN)
+            else:
+                self.note("grasp_missed")
+                self.unlean()
+                self.start_retract(Status.NOT_FOUND)
+            return
+        if ph != Phase.RELEASE and not self.holding(r.target_id):
+            self.note("let_go")  # the object left the hand (a script moved or removed it)
+            self.unlean()
+            self.start_retract(Status.CANCELLED)
+            return
+        if not self.arm_done():
+            return
+        if ph == Phase.LIFT:
+            self.finish(Status.HELD)
+        elif ph == Phase.DRINK:
+            if self.s.pause_until is None:
+                self.s = replace(self.s, pause_until=self.t + p.drink_s)
+            elif self.t >= self.s.pause_until - EPS_TIME:
+                self.enter(Phase.CARRY)
+                self.emit(MoveHeld(self.side, "hold"))
+        elif ph == Phase.CARRY:
+            if r.action == "put_down":
+                self.enter(Phase.PLACE)
+                self.emit(MoveHeld(self.side, "place", r.place))
+            else:
+                self.finish(Status.HELD)
+        elif ph == Phase.PLACE:
+            self.s = replace(self.s, pause_until=None)
+            self.enter(Phase.RELEASE)
+            self.emit(Release(self.side))
+        elif ph == Phase.RELEASE:
+            if self.s.pause_until is not None:  # the open hand is clear of the object: back to rest
+                self.start_retract(Status.PLACED)
+            elif self.t >= self.s.t_phase + p.release_s - EPS_TIME:
+                self.emit(MoveHeld(self.side, "clear"))
+                self.s = replace(self.s, pause_until=self.t)
 
 
 def step(state: ReachState, senses: Senses, params: BehaviourParams) -> tuple[ReachState, tuple[Command, ...]]:

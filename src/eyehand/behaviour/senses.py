@@ -52,6 +52,11 @@ class BodySense(NamedTuple):
         A trunk (lean) trajectory exists.
     spine_plan_end : float or None
         When it ends, s.
+    held : tuple of (side, object id)
+        What each hand holds (touch): empty when the hands are free.
+    grasp_result : str or None
+        How the latest grasp felt: ``held`` (the object is in the hand), ``held_by_other`` (another
+        hand grips it), ``missed`` (the hand closed on nothing), None before any.
     """
 
     eye2world: np.ndarray
@@ -69,6 +74,8 @@ class BodySense(NamedTuple):
     plan_miss_m: float | None
     spine_planned: bool
     spine_plan_end: float | None
+    held: tuple[tuple[Side, int], ...] = ()
+    grasp_result: str | None = None
 
 
 class Senses(Protocol):
@@ -100,6 +107,9 @@ class Senses(Protocol):
 
     def object_id(self, name: str) -> int:
         """The id of a named object (``ValueError`` for an unknown name)."""
+
+    def seen_in_other_hand(self, object_id: int) -> bool:
+        """The latest fresh percept shows ``object_id`` at a hand of another body (docs/grasping.md)."""
 
 
 def believed_in_world(senses: Senses, object_id: int) -> np.ndarray | None:

@@ -269,6 +269,7 @@ def _check_references(data: dict, text: str, source: str) -> None:
         "hand": ({"right", "left"}, "hand"),
         "level": ({lv.value for lv in AttentionLevel}, "attention level"),
         "source": (objects | agents, "object or agent"),
+        "place": (objects, "object"),
     }
     for i, e in enumerate(events):
         where = f"{source} [[events]] #{i + 1}"
@@ -278,7 +279,7 @@ def _check_references(data: dict, text: str, source: str) -> None:
                 continue
             look = key == "target" and e["do"] == "look"  # an agent, or one of its segments, too
             allowed = set(names) | agents if look else set(names)
-            if key not in e or e[key] in allowed:
+            if key not in e or e[key] in allowed or (key == "place" and not isinstance(e[key], str)):
                 continue
             agent, sep, segment = e[key].partition("/")
             if look and sep and agent in agents:

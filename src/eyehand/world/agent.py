@@ -26,6 +26,9 @@ from ..behaviour.commands import (
     Command,
     EnterPhase,
     Finish,
+    Grasp,
+    MoveHeld,
+    Release,
     Lean,
     LookAtPoint,
     LookDirection,
@@ -41,9 +44,10 @@ from ..behaviour.gaze import GazeController, GazePhase
 from ..behaviour.grasp import cut_silhouette_grasp_point, perceived_grasp_point, remembered_grasp_point
 from ..behaviour.orienting import CAPTURE_HOLD_S, Orient, orient
 from ..behaviour.params import BehaviourParams
-from ..behaviour.phases import Phase, ReachRequest
+from ..behaviour.phases import Phase, ReachRequest, Status
 from ..behaviour.senses import BodySense
 from ..body import (
+    arm_forward_kinematics,
     build_humanoid,
     eye2world,
     forward_kinematics,
@@ -54,9 +58,10 @@ from ..body import (
 )
 from ..hearing import AuditoryObservation, HearingParams
 from ..memory.base import MemoryModel
+from ..motion import grip
 from ..motion.gait import WalkPlan, cadence, plan_walk, walk_pose
 from ..motion.noise import signal_dependent
-from ..transforms import apply, look_rotation, transform
+from ..transforms import apply, invert, look_rotation, transform
 from ..types import PostureName, Side
 from ..validate import check_choice, check_finite_array, check_positive, check_world_point
 from .motor import Motor
@@ -102,6 +107,23 @@ DEFAULT_HALF_WIDTH_M = 0.04  # an object the agent never measured: a hand-sized 
 MAX_HEARD = 10_000  # heard sounds kept for summary.json
 FOOTSTEP_DB = 50.0  # a footstep at 1 m, dB SPL (soft shoes on a hard floor)
 FOOTSTEP_S = 0.05
+HELD_NEAR_M = 0.12  # an object seen this close to another body's hand is in that hand (docs/grasping.md)
+STOOP_DEG = (20.0, 35.0, 50.0)  # trunk flexions tried, in order, for a grasp out of reach upright
+MOUTH_BELOW_EYES_M = 0.07  # the mouth, below the eyes and
+MOUTH_FORWARD_M = 0.02  # in front of them (head frame)
+DEFAULT_HEIGHT_M = 0.10  # an object whose height the agent never measured
+
+
+@dataclass
+class Grip:
+    """The grip of one hand over a grasping reach: onset, the perceived width, the peak so far."""
+
+    request: ReachRequest
+    t0: float
+    width: float
+    peak: float = 0.0
+    t_peak: float = 0.0
+    closed_at: float | None = None
 
 
 @dataclass
@@ -130,10 +152,19 @@ class AgentState:
     decided_at: float = 0.0
     old_eye2world: np.ndarray | None = None  # the view frame before this tick's motion
     half_widths: dict = field(default_factory=dict)  # object id -> half-width the agent's eye measured, m
+    heights: dict = field(default_factory=dict)  # object id -> height the agent's eye measured, m
     orient_pending: Orient | None = None  # a sound's orienting response, waiting for its gaze onset
     capture_until: float | None = None  # attention raised by a sound until then
     attention_before_capture: str | None = None
     next_footstep_at: float | None = None  # while walking: when the next foot strikes the floor
+    held: dict = field(default_factory=dict)  # side -> object id in that hand (touch; the world sets it)
+    grasp_result: str | None = None  # how the latest grasp felt (held, held_by_other, missed)
+    grips: dict = field(default_factory=dict)  # side -> Grip of a grasping reach under way
+    aperture: dict = field(default_factory=lambda: dict.fromkeys(HANDS, grip.REST_APERTURE_M))  # m
+    opening: dict = field(default_factory=dict)  # side -> (t0, width) of a hand opening at release
+    held_points: dict = field(default_factory=dict)  # side -> (base, top) of the held object in the hand, own estimate
+    hold_point: dict = field(default_factory=dict)  # side -> the palm after the lift, body (root) frame
+    stooping: bool = False  # a trunk flexion was planned so that a grasp comes within reach
 
 
 def fresh_observation(percept, fresh_after: float, object_id: int) -> Observation | None:
@@ -147,10 +178,28 @@ def fresh_observation(percept, fresh_after: float, object_id: int) -> Observatio
 class AgentSenses:
     """The senses port (:class:`eyehand.behaviour.senses.Senses`) of one agent at one decision."""
 
-    __slots__ = ("time", "memory", "body", "attention", "percept_time", "_percept", "_fresh_after", "_ids")
+    __slots__ = (
+        "time",
+        "memory",
+        "body",
+        "attention",
+        "percept_time",
+        "_percept",
+        "_fresh_after",
+        "_ids",
+        "_in_other_hand",
+    )
 
     def __init__(
-        self, time: float, memory: MemoryModel, body: BodySense, attention: str, percept, fresh_after: float, ids
+        self,
+        time: float,
+        memory: MemoryModel,
+        body: BodySense,
+        attention: str,
+        percept,
+        fresh_after: float,
+        ids,
+        in_other_hand=None,
     ):
         self.time = time
         self.memory = memory
@@ -160,9 +209,13 @@ class AgentSenses:
         self.percept_time = None if percept is None else float(percept.time)
         self._fresh_after = fresh_after
         self._ids = ids
+        self._in_other_hand = in_other_hand
 
     def seen_now(self, object_id: int) -> Observation | None:
         return fresh_observation(self._percept, self._fresh_after, object_id)
+
+    def seen_in_other_hand(self, object_id: int) -> bool:
+        return self._in_other_hand is not None and self._in_other_hand(object_id)
 
     def object_id(self, name: str) -> int:
         return self._ids(name)
@@ -212,6 +265,7 @@ class Agent:
             raise ValueError(f"hearing must be a HearingParams, got {hearing!r}")
         self.heard: list = []  # (AuditoryObservation, heard place in world (3,)), for summary.json
         self.requests: list[ReachRequest] = []
+        self.followups: list[ReachRequest] = []  # a drink or put-down waiting for the pick-up under way
         self.events: list = []  # (time, kind, object_name) of non-body objects, for summary.json
         self.body_ids: np.ndarray = np.zeros(0, dtype=np.int64)
         self.body_frames: np.ndarray = np.zeros(0, dtype=np.int64)
@@ -330,6 +384,9 @@ class Agent:
         for r in self.requests:
             if not r.done:
                 r.cancel()
+        for r in self.followups:  # they waited for a request that is cancelled now
+            r.status, r.ended_at = Status.CANCELLED, float(self.world.time)
+        self.followups.clear()
         req = ReachRequest(
             agent=self.name, target=obj.name, target_id=obj.object_id, requested_at=self.world.time, hand=hand
         )
@@ -344,6 +401,104 @@ class Agent:
         if self.memory.believed(req.target_id) is not None:
             self.memory.mark_interest(req.target_id, self.world.time, reason="reach_target")
         self.state.still = False
+        return req
+
+    def pick_up(self, target: str, hand: Side | None = None) -> ReachRequest:
+        """Reach for ``target``, grasp it (the grip opens to the perceived width + a margin and
+        closes on it, Jeannerod 1984) and lift it ``params.lift_m``. Ends ``held`` (or as a reach
+        does: ``not_found``, ``out_of_reach``; ``taken`` when another hand has it). One object a
+        hand: ``ValueError`` when ``hand`` (or, with None, both hands) already holds something."""
+        if hand is not None:
+            check_choice("hand", hand, HANDS)
+            if self.holding(hand) is not None:
+                raise ValueError(
+                    f"agent {self.name!r}: the {hand} hand already holds "
+                    f"{self.world.name_of(self.holding(hand))!r}; put it down first"
+                )
+        elif all(self.holding(h) is not None for h in HANDS):
+            raise ValueError(f"agent {self.name!r}: both hands are full; put something down first")
+        obj = self.world.object_named(target)
+        if obj.object_id in self.state.held.values():
+            raise ValueError(f"agent {self.name!r} already holds {target!r}")
+        if hand is None:  # the free hand when the other is full
+            full = [h for h in HANDS if self.holding(h) is not None]
+            hand = cast(Side, next(h for h in HANDS if h not in full)) if full else None
+        return self._request(target, hand, "pick_up")
+
+    def drink(self) -> ReachRequest:
+        """Bring the held glass to the mouth (its rim ``params.mouth_forward_m`` in front of it),
+        hold it there ``params.drink_s``, and back to where it was lifted to. Ends ``held``.
+        ``ValueError`` when the agent holds nothing (and is not picking something up)."""
+        side, name = self._held_for("drink")
+        return self._request(name, side, "drink")
+
+    def put_down(self, place) -> ReachRequest:
+        """Put the held object down: its base on ``place``, a world point (x, y, z) m, or the name
+        of a surface object (the object's base lands on its top, at the xy where the object is
+        now, or at the surface's centre when that is not over it); the hand lets go and goes back
+        to rest. Ends ``placed``. ``ValueError`` for a bad place or when nothing is held."""
+        if isinstance(place, str):
+            obj = self.world.object_named(place)
+            if obj.owner is not None or obj.object_id not in self.world.scene:
+                raise ValueError(f"put_down place {place!r} is not an object in the scene")
+            side, name = self._held_for("put down", check_only=True)
+            p = self._surface_place(obj.object_id, side, name)
+        else:
+            p = check_world_point("put_down place", place, (3,))
+            side, name = self._held_for("put down", check_only=True)
+        side, name = self._held_for("put down")
+        req = self._request(name, side, "put_down")
+        req.place = (float(p[0]), float(p[1]), float(p[2]))
+        return req
+
+    def holding(self, side: Side) -> int | None:
+        """The id of the object hand ``side`` holds (None: the hand is free)."""
+        return self.state.held.get(check_choice("hand", side, HANDS))
+
+    def aperture(self, side: Side) -> float:
+        """Hand ``side``'s grip aperture now, m."""
+        return float(self.state.aperture[check_choice("hand", side, HANDS)])
+
+    def _held_for(self, what: str, check_only: bool = False) -> tuple[Side, str]:
+        """(hand, object name) of what the agent holds, or will hold when its pick_up ends."""
+        for side in HANDS:
+            oid = self.state.held.get(side)
+            if oid is not None:
+                return cast(Side, side), str(self.world.name_of(oid))
+        r = self.active_request
+        if r is not None and r.action == "pick_up" and not r.done:
+            return cast(Side, r.hand or self.dominant_hand), r.target
+        raise ValueError(f"agent {self.name!r} holds nothing to {what}: pick something up first")
+
+    def _surface_place(self, surface_id: int, side: Side, name: str) -> np.ndarray:
+        """Where on a surface object the held object goes: its top, at the xy of the hand's object
+        now if that is over the surface, else the surface's centre."""
+        V = self.world.scene.world_vertices(surface_id)
+        lo, hi = V.min(axis=0), V.max(axis=0)
+        oid = self.world.object_named(name).object_id
+        xy = self.believed_in_world(oid)
+        if xy is None or not (lo[0] <= xy[0] <= hi[0] and lo[1] <= xy[1] <= hi[1]):
+            xy = 0.5 * (lo + hi)
+        return np.array([float(xy[0]), float(xy[1]), float(hi[2])])
+
+    def _request(self, target: str, hand: Side | None, action: str) -> ReachRequest:
+        if action in ("drink", "put_down"):
+            # a drink or put-down asked for while the pick-up runs waits for it: not a cancellation
+            r = self.active_request
+            if r is not None and r.action == "pick_up" and not r.done:
+                req = ReachRequest(
+                    agent=self.name,
+                    target=target,
+                    target_id=self.world.object_named(target).object_id,
+                    requested_at=self.world.time,
+                    hand=hand,
+                    action=action,
+                )
+                self.requests.append(req)
+                self.followups.append(req)
+                return req
+        req = self.reach(target, hand)
+        req.action = action
         return req
 
     def look_at(self, target=None, *, direction: tuple[float, float] | None = None) -> None:
@@ -423,6 +578,10 @@ class Agent:
         seg = "hand_r" if side == "right" else "hand_l"
         return point_in_world(self.model, self.state.frames2world, seg, self.params.palm_in_hand(self.model))
 
+    def hand_frame_in_world(self, side: Side) -> np.ndarray:
+        """The hand segment's frame (world); a held object keeps its pose in it."""
+        return self.state.frames2world[self.model.segments["hand_r" if side == "right" else "hand_l"]]
+
     def believed_in_world(self, object_id: int) -> np.ndarray | None:
         b = self.memory.believed(object_id)
         if b is None:
@@ -467,6 +626,7 @@ class Agent:
         if wh is None:
             return False
         self.state.half_widths[object_id] = 0.5 * wh[0]
+        self.state.heights[object_id] = float(wh[1])
         return True
 
     def inspect(self, object_id: int, t: float):
@@ -522,9 +682,11 @@ class Agent:
             goal_status=motor.goal_status,
             goal_foveal=motor.goal_foveal,
             # only the correction phase reads it (an arm FK)
-            plan_miss_m=motor.plan_miss(st.frames2world) if st.reach.phase == Phase.CORRECTION else None,
+            plan_miss_m=motor.plan_miss(self._planning_frames()) if st.reach.phase == Phase.CORRECTION else None,
             spine_planned=motor.spine is not None,
             spine_plan_end=motor.spine_plan_end,
+            held=tuple(sorted(st.held.items())),
+            grasp_result=st.grasp_result,
         )
         return AgentSenses(
             t,
@@ -534,16 +696,62 @@ class Agent:
             st.percept,
             self._fresh_after(),
             lambda name: self.world.object_named(name).object_id,
+            self._seen_in_other_hand,
         )
+
+    def _seen_in_other_hand(self, object_id: int) -> bool:
+        """The latest fresh percept shows ``object_id`` within ``HELD_NEAR_M`` of a hand segment of
+        another body (both as this agent's eye sees them: box centres from its own percept)."""
+        st = self.state
+        obs = fresh_observation(st.percept, self._fresh_after(), object_id)
+        if obs is None:
+            return False
+        E = st.eye2world
+        p = E[:3, :3] @ obs.p_in_view() + E[:3, 3]
+        for other in self.world.agents.values():
+            if other is self:
+                continue
+            for hid in other.hand_ids:
+                h = st.percept.observations.get(hid)
+                if h is not None and float(np.linalg.norm(E[:3, :3] @ h.p_in_view() + E[:3, 3] - p)) < HELD_NEAR_M:
+                    return True
+        return False
+
+    @property
+    def hand_ids(self) -> tuple[int, ...]:
+        """The scene ids of this agent's two hand segments."""
+        ids = getattr(self, "_hand_ids", None)
+        if ids is None:
+            segs = [self.world.scene.get(int(i)) for i in self.body_ids]
+            ids = self._hand_ids = tuple(o.object_id for o in segs if o.owner[1] in ("hand_r", "hand_l"))
+        return ids
 
     def decide(self, t: float) -> None:
         """Run the reach policy (pure); its commands wait for the act stage."""
         st = self.state
         st.decided_at = t
+        if st.reach.idle and self.followups:
+            self._start_followup(t)
         if st.reach.idle:
             st.commands = ()
             return
         st.reach, st.commands = policy.step(st.reach, self.senses(t), self.params)
+
+    def _start_followup(self, t: float) -> None:
+        """A drink or put-down that waited for the pick-up: it starts now if the hand holds the
+        object, else it ends ``cancelled`` (note ``not_holding``)."""
+        req = self.followups.pop(0)
+        side = next((h for h, oid in self.state.held.items() if oid == req.target_id), None)
+        if side is None:
+            req.notes.append("not_holding")
+            req.status, req.ended_at = Status.CANCELLED, float(t)
+            return
+        req.hand = cast(Side, side)
+        req.requested_at = float(t)
+        self.state.reach, cancelling = policy.submit(self.state.reach, req, self.senses(t), self.params)
+        for c in cancelling:
+            self._apply(c, t)
+        self.state.still = False
 
     # ------------------------------------------------------------------ stage: act
     def act(self, t_next: float) -> None:
@@ -570,6 +778,7 @@ class Agent:
         st.old_eye2world = st.eye2world
         q = st.q
         st.motor.apply(t_next, q)
+        self._update_grips(t_next)
         self._walk_step(t_next, q)
         st.gaze.update(t_next, q, st.root2world, out=q)
         if st.gaze_settled_at is None and st.gaze.settled:
@@ -627,14 +836,183 @@ class Agent:
             motor.plan_arm(t, c.side, q7_rest, motor.fitts(dist, width=self.params.retract_width), st.q)
         elif isinstance(c, Lean):
             motor.lean(t, c.lateral, st.q)
+            st.stooping = False
         elif isinstance(c, Finish):
             r = c.request
             r.final_error = self.world.referee.grasp_error(self, r)
             r.status = c.status
             r.ended_at = float(t)
             r.enter(Phase.DONE, t)
+            if r.hand is not None and r.action == "pick_up":
+                st.grips.pop(r.hand, None)  # a grip that never closed on the object
+        elif isinstance(c, Grasp):
+            self._grasp(c, t)
+        elif isinstance(c, MoveHeld):
+            self._move_held(c, t)
+        elif isinstance(c, Release):
+            oid = st.held.get(c.side)
+            if oid is not None:
+                self.world.release(oid)
+                st.opening[c.side] = (float(t), float(st.aperture[c.side]))
+            st.held_points.pop(c.side, None)
         else:
             raise TypeError(f"unknown command {c!r}")
+
+    # ------------------------------------------------------------------ grasping (docs/grasping.md)
+    def _start_grip(self, side: Side, t: float) -> None:
+        r = self.state.reach.request
+        if r is not None and r.grasps and side not in self.state.grips:
+            self.state.grips[side] = Grip(r, float(t), 2.0 * self.state.motor.half_width)
+
+    def _update_grips(self, t: float) -> None:
+        """Each hand's aperture at ``t``: the grip of a grasping reach (open to the perceived width
+        + margin, peak at ``grip_peak_fraction``, closed to the width at contact), the opening at a
+        release and the relaxing after it; a holding hand keeps the width it closed to."""
+        st, p = self.state, self.params
+        for side, g in st.grips.items():
+            arm = st.motor.arms.get(side)
+            if arm is None or arm.t0 + arm.duration <= g.t0:
+                continue
+            t_end = arm.t0 + arm.duration
+            g.width = min(2.0 * st.motor.half_width, grip.MAX_APERTURE_M - p.grip_margin)
+            a = grip.aperture_at(
+                min(t, t_end), g.t0, t_end, g.width, margin=p.grip_margin, peak_fraction=p.grip_peak_fraction
+            )
+            if a > g.peak:
+                g.peak, g.t_peak = a, min(t, t_end)
+            st.aperture[side] = a
+        for side, (t0, width) in list(st.opening.items()):
+            u = (t - t0) / max(p.release_s, 1e-6)
+            if u <= 1.0:
+                st.aperture[side] = grip.opening(u, width, margin=p.grip_margin)
+            elif u <= 1.0 + 0.5 / max(p.release_s, 1e-6):  # relaxes to rest over 0.5 s
+                u2 = (u - 1.0) * max(p.release_s, 1e-6) / 0.5
+                st.aperture[side] = grip.opening(u2, width, margin=p.grip_margin, closed=True)
+            else:
+                st.aperture[side] = grip.REST_APERTURE_M
+                del st.opening[side]
+
+    def _grasp(self, c: Grasp, t: float) -> None:
+        st = self.state
+        res = self.world.grasp(self, c.side, c.request.target_id)
+        st.grasp_result = res
+        g = st.grips.pop(c.side, None)
+        if g is not None:
+            span = max(float(t) - g.t0, 1e-9)
+            c.request.grip = {
+                "width_m": g.width,
+                "peak_aperture_m": g.peak,
+                "peak_time_fraction": (g.t_peak - g.t0) / span,
+            }
+            st.aperture[c.side] = g.width
+        if res != "held":
+            st.opening[c.side] = (float(t), float(st.aperture[c.side]))
+            return
+        # where the object's base and top are in the hand, as the agent knows them: the palm
+        # (proprioception) is on the object's side, the centre one perceived half-width further
+        # from the shoulder, at the palm's height (the grasp is at mid-height); the height its eye
+        # measured. Never the scene's truth.
+        oid = c.request.target_id
+        palm = self.hand_point_in_world(c.side)
+        away = palm - self.shoulder_in_world(c.side)
+        away[2] = 0.0
+        n = float(np.linalg.norm(away))
+        centre = palm + (st.motor.half_width / n * away if n > 1e-9 else 0.0)
+        h = st.heights.get(oid, DEFAULT_HEIGHT_M)
+        w2h = invert(self.hand_frame_in_world(c.side))
+        up = np.array([0.0, 0.0, 0.5 * h])
+        st.held_points[c.side] = (apply(w2h, centre - up), apply(w2h, centre + up))
+
+    def _planning_frames(self) -> np.ndarray:
+        """The body frames a reach is planned in: as now, or with the trunk where a stoop under
+        way takes it."""
+        st, motor = self.state, self.state.motor
+        if not st.stooping or motor.spine is None:
+            return st.frames2world
+        q = st.q.copy()
+        q[motor.spine_idx] = motor.spine.goal
+        return forward_kinematics(self.model, q, st.root2world)
+
+    def _stoop(self, g: np.ndarray, side: Side, t: float, res, status: str):
+        """A grasp out of reach upright: the smallest trunk flexion of ``STOOP_DEG`` that brings it
+        within reach (planned with the arm); returns (solution, status, frames)."""
+        st, motor = self.state, self.state.motor
+        r = st.reach.request
+        if status != "out_of_reach" or r is None or not r.grasps:
+            return res, status, st.frames2world
+        i = self.model.index("spine_flexion")
+        for deg in STOOP_DEG:
+            q = st.q.copy()
+            q[i] = np.radians(deg)
+            F = forward_kinematics(self.model, q, st.root2world)
+            res2 = motor.solve(g, F, side, "visual", self.params.corrector)
+            s2 = motor.goal_status_of(res2, g, F, side)
+            if s2 == "reached":
+                lateral = float(q[self.model.index("spine_lateral")])
+                dist = float(np.linalg.norm(self.hand_point_in_world(side) - g))
+                motor.lean(t, lateral, st.q, flexion=float(np.radians(deg)), duration=motor.fitts(dist))
+                st.stooping = True
+                return res2, s2, F
+        return res, status, st.frames2world
+
+    def _mouth_in_world(self) -> np.ndarray:
+        """The mouth: below and in front of the eyes, in the head's frame."""
+        H = self.state.frames2world[self.model.segments["head"]]
+        eye = self.state.eye2world[:3, 3]
+        return eye - MOUTH_BELOW_EYES_M * H[:3, 2] + MOUTH_FORWARD_M * H[:3, 1]
+
+    def _move_held(self, c: MoveHeld, t: float) -> None:
+        """Plan arm ``c.side`` so that the held object's base (or rim, for the mouth) or the palm
+        goes where ``c.goal`` says (see :class:`~eyehand.behaviour.commands.MoveHeld`)."""
+        st, motor, p = self.state, self.state.motor, self.params
+        side = c.side
+        palm = self.hand_point_in_world(side)
+        point_in_hand = None
+        pts = st.held_points.get(side)
+        if c.goal == "lift":
+            target = palm + (0.0, 0.0, p.lift_m)
+        elif c.goal == "hold":
+            hp = st.hold_point.get(side)
+            target = palm if hp is None else apply(st.root2world, hp)
+        elif c.goal == "clear":  # up and back toward the shoulder, off the released object
+            back = self.shoulder_in_world(side) - palm
+            back[2] = 0.0
+            n = float(np.linalg.norm(back))
+            target = palm + (0.0, 0.0, 0.04) + (0.05 / n * back if n > 1e-9 else 0.0)
+        else:
+            if pts is None:  # nothing held (the policy checks by touch first)
+                return
+            if c.goal == "mouth":
+                point_in_hand = pts[1]  # the rim
+                fwd = self.state.frames2world[self.model.segments["head"]][:3, 1]
+                target = self._mouth_in_world() + p.mouth_forward_m * fwd
+            else:
+                if c.place is None:
+                    raise ValueError(f"MoveHeld {c.goal!r} needs a place")
+                point_in_hand = pts[0]
+                target = np.asarray(c.place, dtype=float) + (0.0, 0.0, p.carry_m if c.goal == "above" else 0.0)
+        F = st.frames2world
+        sh2w = shoulder2world(self.model, F, side)
+        goal_palm = np.asarray(target, dtype=float)
+        res = None
+        for _ in range(1 if point_in_hand is None else 3):
+            if point_in_hand is not None:  # the held point lands on the target: palm goal from the hand's pose
+                if res is None:
+                    hand2w = self.hand_frame_in_world(side)
+                    palm_now = palm
+                else:
+                    hand2w = sh2w @ arm_forward_kinematics(motor.chain(side), res.q)[7]
+                    palm_now = motor.palm_in_world(res.q, side, F)
+                goal_palm = np.asarray(target, dtype=float) - (apply(hand2w, point_in_hand) - palm_now)
+            res = motor.solve(goal_palm, F, side, "visual", p.corrector)
+        assert res is not None
+        dist = float(np.linalg.norm(palm - goal_palm))
+        T = max(p.hold_duration, motor.fitts(dist, width=0.05))
+        motor.goal_in_world, motor.goal_status = goal_palm, motor.goal_status_of(res, goal_palm, F, side)
+        motor.plan_arm(t, side, self._noisy(res.q, side, t), T, st.q)
+        if c.goal == "lift":
+            st.hold_point[side] = apply(invert(st.root2world), goal_palm)
+        st.still = False
 
     def _note_gaze_onset(self) -> None:
         r = self.state.reach.request
@@ -693,11 +1071,15 @@ class Agent:
         motor.goal_foveal = foveal
         if g is None:  # the policy starts a visual reach only for a believed target
             raise RuntimeError(f"agent {self.name!r}: visual reach for object {object_id} it does not believe in")
-        res = motor.solve(g, st.frames2world, side, "visual", self.params.corrector)
-        motor.goal_in_world, motor.goal_status = g, motor.goal_status_of(res, g, st.frames2world, side)
+        F = self._planning_frames()
+        res = motor.solve(g, F, side, "visual", self.params.corrector)
+        status = motor.goal_status_of(res, g, F, side)
+        res, status, F = self._stoop(g, side, t, res, status)
+        motor.goal_in_world, motor.goal_status = g, status
         dist = float(np.linalg.norm(self.hand_point_in_world(side) - g))
         motor.plan_arm(t, side, self._noisy(res.q, side, t), motor.fitts(dist), st.q)
         self._note_hand_onset(t)
+        self._start_grip(side, t)
         # the eyes go on to the grasp point: the same saccade's goal when it is near (no new latency)
         if not st.gaze.refine(g, np.radians(2.0 * self.params.fovea_deg)):
             self._gaze_point(g, t)
@@ -716,11 +1098,12 @@ class Agent:
             g = motor.goal_in_world  # keep a foveal estimate over a cut or a peripheral one
         else:
             motor.goal_foveal = foveal
-        res = motor.solve(g, st.frames2world, side, "visual", self.params.corrector)
+        F = self._planning_frames()
+        res = motor.solve(g, F, side, "visual", self.params.corrector)
         assert motor.arm is not None  # the correction follows the visual reach's plan
         if np.max(np.abs(res.q - motor.arm.goal)) < 1e-4:
             return
-        motor.goal_in_world, motor.goal_status = g, motor.goal_status_of(res, g, st.frames2world, side)
+        motor.goal_in_world, motor.goal_status = g, motor.goal_status_of(res, g, F, side)
         remaining = motor.arm.t0 + motor.arm.duration - t
         motor.plan_arm(t, side, self._noisy(res.q, side, t), max(remaining, self.params.correction_duration), st.q)
 
@@ -737,6 +1120,7 @@ class Agent:
         dist = float(np.linalg.norm(self.hand_point_in_world(side) - g))
         motor.plan_arm(t, side, self._noisy(res.q, side, t), motor.fitts(dist), st.q)
         self._note_hand_onset(t)
+        self._start_grip(side, t)
 
     def _gaze_point(self, p_in_world: np.ndarray, t: float) -> None:
         """Start a gaze shift to a world point (human timing: see eyehand.behaviour.gaze)."""

@@ -124,13 +124,20 @@ class Motor:
         palm_in_sh = hand2sh[:3, :3] @ np.asarray(self.params.palm_in_hand(self.model)) + hand2sh[:3, 3]
         return apply(sh2w, palm_in_sh)
 
-    def lean(self, t: float, lateral: float, q: np.ndarray) -> None:
+    def lean(
+        self, t: float, lateral: float, q: np.ndarray, flexion: float | None = None, duration: float | None = None
+    ) -> None:
+        """Trunk to ``lateral`` rad (with a little forward flexion while leaning) or, given, to
+        ``flexion`` rad forward (a stoop to reach low), over ``duration`` (default the lean's)."""
         if self.spine is not None:
             q0, v0, a0 = self.spine.sample(t)
         else:
             q0, v0, a0 = q[self.spine_idx].copy(), np.zeros(2), np.zeros(2)
-        goal = np.array([lateral, LEAN_FLEXION_RAD if lateral != 0.0 else 0.0])
-        self.spine = Trajectory(q0, goal, self.params.lean_duration, t0=t, velocity=v0, acceleration=a0)
+        if flexion is None:
+            flexion = LEAN_FLEXION_RAD if lateral != 0.0 else 0.0
+        goal = np.array([lateral, flexion])
+        T = self.params.lean_duration if duration is None else duration
+        self.spine = Trajectory(q0, goal, T, t0=t, velocity=v0, acceleration=a0)
 
     def plan_miss(self, frames2world: np.ndarray) -> float | None:
         """Distance (m) from the goal at which the reaching arm's planned end posture puts the

@@ -11,6 +11,10 @@ An entry is a dict: ``{"at": 2.0, "do": "move", ...}`` or ``{"when": {"arrived":
 - ``look``: ``agent``, ``target`` (object or agent name), or ``direction_deg`` [azimuth, elevation]
   of the chest frame, deg
 - ``reach``: ``agent``, ``target``, optional ``hand``
+- ``pick_up``: ``agent``, ``target``, optional ``hand`` (reach, grasp, lift: docs/grasping.md)
+- ``drink``: ``agent`` (the glass it holds to the mouth and back)
+- ``put_down``: ``agent``, ``place`` (an [x, y, z] world point for the object's base, or the name of
+  a surface object)
 - ``attention``: ``agent``, ``level``
 - ``sound``: ``level_db`` (dB SPL at 1 m), ``duration`` (s), and ``source`` (object or agent name) or
   ``position`` [x, y, z]; optional ``kind`` (speech, impact, footstep, other)
@@ -38,6 +42,9 @@ ACTIONS = {
     "walk": ({"agent", "to"}, {"speed", "heading_deg"}),
     "look": ({"agent"}, {"target", "direction_deg"}),
     "reach": ({"agent", "target"}, {"hand"}),
+    "pick_up": ({"agent", "target"}, {"hand"}),
+    "drink": ({"agent"}, set()),
+    "put_down": ({"agent", "place"}, set()),
     "attention": ({"agent", "level"}, set()),
     "sound": ({"level_db", "duration"}, {"source", "position", "kind"}),
     "say": ({"agent", "duration"}, {"level_db"}),
@@ -120,6 +127,18 @@ def check_entry(entry: dict, where: str = "event") -> dict:
             raise ValueError(f"{where}: level_db = {lv!r} must be a level within -20..160 dB SPL at 1 m")
         if entry.get("kind", "other") not in SOUND_KINDS:
             raise ValueError(f"{where}: kind = {entry.get('kind')!r} must be one of {', '.join(SOUND_KINDS)}")
+    if do == "put_down":
+        pl = entry["place"]
+        if not (
+            _is_name(pl)
+            or (isinstance(pl, (list, tuple)) and len(pl) == 3 and all(map(_is_finite, pl)))
+        ):
+            raise ValueError(f"{where}: place = {pl!r} must be an object name or [x, y, z], 3 finite numbers")
+        if not isinstance(pl, str) and any(abs(x) > WORLD_LIMIT_M for x in pl):
+            raise ValueError(
+                f"{where}: place = {pl!r} must lie within {WORLD_LIMIT_M:g} m of the origin on every "
+                f"axis (the world size limit)"
+            )
     if do == "add":  # the object's name becomes node and file names (already a non-empty string here)
         try:
             check_name("object", entry["object"])
@@ -233,6 +252,13 @@ class Script:
                 a.look_at(e["target"])
         elif do == "reach":
             w.agent(e["agent"]).reach(e["target"], e.get("hand"))
+        elif do == "pick_up":
+            w.agent(e["agent"]).pick_up(e["target"], e.get("hand"))
+        elif do == "drink":
+            w.agent(e["agent"]).drink()
+        elif do == "put_down":
+            pl = e["place"]
+            w.agent(e["agent"]).put_down(pl if isinstance(pl, str) else tuple(float(v) for v in pl))
         elif do == "attention":
             w.agent(e["agent"]).attention = e["level"]
         elif do == "sound":

@@ -3,7 +3,8 @@
 ``rows`` (one per agent per tick): ``time, agent, phase, attention, target, hand_x..z`` (right-hand
 palm point, world m), ``lhand_x..z``, ``gaze_x..z`` (unit line of sight, world),
 ``hand_to_grasp_m`` (true distance of the reaching hand to the target's grasp point, empty when not
-reaching) and one ``q_<joint>`` column per joint (rad). ``beliefs`` (every ``beliefs_every`` ticks,
+reaching), ``aperture_r``, ``aperture_l`` (grip aperture of each hand, m: docs/grasping.md), ``held``
+(the objects in the agent's hands, ``;``-separated, empty when none) and one ``q_<joint>`` column per joint (rad). ``beliefs`` (every ``beliefs_every`` ticks,
 one per agent per remembered object): ``time, agent, object, believed_x..z, true_x..z, error_m``.
 Object poses per tick are kept for the glTF export.
 """
@@ -32,6 +33,9 @@ class Telemetry:
         "gaze_y",
         "gaze_z",
         "hand_to_grasp_m",
+        "aperture_r",
+        "aperture_l",
+        "held",
     )
     BELIEF_COLUMNS = (
         "time",
@@ -81,7 +85,9 @@ class Telemetry:
             hr = a.hand_point_in_world("right")
             hl = a.hand_point_in_world("left")
             g = a.eye2world[:3, 1]
-            self.rows.append((t, a.name, phase, a.attention, target, *hr, *hl, *g, err))
+            held = ";".join(str(w.name_of(i)) for _, i in sorted(a.state.held.items()))
+            ap = a.state.aperture
+            self.rows.append((t, a.name, phase, a.attention, target, *hr, *hl, *g, err, ap["right"], ap["left"], held))
             self.q.setdefault(a.name, []).append(a.q.copy())
             self.roots.setdefault(a.name, []).append(a.root2world.copy())
             if tick % self.beliefs_every == 0:

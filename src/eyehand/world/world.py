@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Hashable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from time import perf_counter as _clock
 from types import MappingProxyType
 from typing import Any, Protocol
@@ -26,7 +27,9 @@ from ..memory import EventLog, IconicMemory, LayeredMemory
 from ..memory.base import MemoryModel
 from ..scene import Scene
 from ..scene.scene import SceneObject
-from ..transforms import rot_z, transform
+from ..behaviour.grasp import true_grasp_point
+from ..transforms import invert, rot_z, transform
+from ..types import Side
 from ..validate import (
     check_finite_array,
     check_name,
@@ -43,6 +46,20 @@ from .sounds import SoundField
 from .telemetry import Telemetry
 
 STAGES = ("vision", "memory", "behaviour", "motion", "scene")
+GRASP_CONTACT_M = 0.03  # a closing hand holds an object when its palm is this close to the object's surface
+SUPPORT_SLACK_M = 0.03  # a released object settles on a surface at most this far below its base
+
+
+@dataclass(frozen=True)
+class Hold:
+    """An object in an agent's hand: the object-in-hand transform is fixed at grasp time, and each
+    tick after the act stage the object's pose is the hand frame's times it (docs/grasping.md)."""
+
+    agent: str
+    side: Side
+    object_id: int
+    object2hand: np.ndarray  # (4, 4) float64
+    upright: np.ndarray  # (3, 3): the object's world rotation when it was grasped (it stands so again)
 
 
 class Listener(Protocol):
@@ -128,6 +145,7 @@ class World:
         self.stage_seconds = dict.fromkeys(STAGES, 0.0)
         """Wall-clock seconds spent per stage (for benchmarks; never used by the simulation)."""
         self._removed: dict[str, SceneObject] = {}  # objects that left the scene: agents may still ask for them
+        self._holds: dict[int, Hold] = {}  # object id -> the hand holding it
 
     # ------------------------------------------------------------------ read-only views
     @property
@@ -153,6 +171,83 @@ class World:
     def removed_objects(self) -> Mapping[str, SceneObject]:
         """Objects that left the scene, by name (agents may still remember them)."""
         return MappingProxyType(self._removed)
+
+    @property
+    def holds(self) -> Mapping[int, Hold]:
+        """The objects held in a hand, by object id (read-only)."""
+        return MappingProxyType(self._holds)
+
+    def holder_of(self, name: str) -> tuple[str, Side] | None:
+        """(agent, hand) holding the object named ``name``, None when it is free."""
+        h = self._holds.get(self.object_named(name).object_id)
+        return None if h is None else (h.agent, h.side)
+
+    # ------------------------------------------------------------------ holding (touch and physics)
+    def grasp(self, agent: Agent, side: Side, object_id: int) -> str:
+        """Close ``agent``'s hand ``side`` on ``object_id``: ``held`` when the palm touches the
+        object (within ``GRASP_CONTACT_M`` of its surface on the hand's side) and no hand holds it,
+        ``held_by_other`` when another hand does, ``missed`` otherwise (or when this hand already
+        holds something: one object a hand)."""
+        h = self._holds.get(object_id)
+        if h is not None:
+            return "held" if (h.agent, h.side) == (agent.name, side) else "held_by_other"
+        if object_id not in self.scene or agent.holding(side) is not None:
+            return "missed"
+        obj = self.scene.get(object_id)
+        if obj.owner is not None:
+            return "missed"
+        pose = self.scene.pose(object_id)
+        g = true_grasp_point(obj, pose, agent.shoulder_in_world(side))
+        if float(np.linalg.norm(agent.hand_point_in_world(side) - g)) > GRASP_CONTACT_M:
+            return "missed"
+        hand2world = agent.hand_frame_in_world(side)
+        self._holds[object_id] = Hold(agent.name, side, object_id, invert(hand2world) @ pose, pose[:3, :3].copy())
+        agent.state.held[side] = object_id
+        return "held"
+
+    def release(self, object_id: int, settle: bool = True) -> None:
+        """Let go of a held object. With ``settle`` it stands upright (as it stood when grasped)
+        with its base on the highest surface at most ``SUPPORT_SLACK_M`` below it (else the floor),
+        at the xy its base centre has now."""
+        h = self._holds.pop(object_id, None)
+        if h is None:
+            raise ValueError(f"object {self.name_of(object_id)!r} is not held")
+        a = self._agents.get(h.agent)
+        if a is not None:
+            a.state.held.pop(h.side, None)
+        if not settle or object_id not in self.scene:
+            return
+        pose = self.scene.pose(object_id)
+        V_up = self.scene.get(object_id).mesh.vertices @ h.upright.T  # upright, about its origin
+        base_up = np.array([V_up[:, 0].mean(), V_up[:, 1].mean(), V_up[:, 2].min()])
+        base_now = pose[:3, :3] @ (h.upright.T @ base_up) + pose[:3, 3]  # the same body point, now
+        top = self.support_height(base_now, exclude=object_id)
+        p = np.array([base_now[0], base_now[1], top]) - base_up
+        self.scene.set_pose(object_id, transform(h.upright, p))
+
+    def support_height(self, p_in_world, exclude: int | None = None) -> float:
+        """The top (m) of the highest object under world point ``p_in_world`` (its xy inside the
+        object's horizontal extent, its top at most ``SUPPORT_SLACK_M`` above the point), else 0
+        (the floor). Body segments do not support."""
+        x, y, z = (float(v) for v in p_in_world)
+        best = 0.0
+        for o in self.scene.objects:
+            if o.owner is not None or o.object_id == exclude or o.object_id in self._holds:
+                continue
+            V = self.scene.world_vertices(o.object_id)
+            lo, hi = V.min(axis=0), V.max(axis=0)
+            if lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] and hi[2] <= z + SUPPORT_SLACK_M:
+                best = max(best, float(hi[2]))
+        return best
+
+    def _carry_held(self) -> None:
+        """Held objects follow their hands (after the act stage, before the scene update)."""
+        for h in list(self._holds.values()):
+            a = self._agents.get(h.agent)
+            if a is None or h.object_id not in self.scene:
+                self._holds.pop(h.object_id, None)
+                continue
+            self.scene.set_pose(h.object_id, a.hand_frame_in_world(h.side) @ h.object2hand)
 
     def add_listener(self, listener) -> None:
         """Register an object with ``on_tick(world)`` and/or ``on_event(agent, event, name)``."""
@@ -292,10 +387,14 @@ class World:
             raise ValueError(f"unknown agent {name!r}; agents: {', '.join(self._agents) or '(none)'}") from None
 
     def move_object(self, name: str, position, heading_deg: float | None = None) -> None:
-        """Teleport an object (a barman moving the glass). Agents' beliefs do not follow."""
+        """Teleport an object (a barman moving the glass). Agents' beliefs do not follow. A held
+        object is let go first (the hand is empty afterwards)."""
         oid = self.object_named(name).object_id
+        pos = check_finite_array("position", position, (3,))
+        if oid in self._holds:
+            self.release(oid, settle=False)
         T = self.scene.pose(oid)
-        T[:3, 3] = check_finite_array("position", position, (3,))
+        T[:3, 3] = pos
         if heading_deg is not None:
             T[:3, :3] = rot_z(np.radians(float(check_finite_array("heading_deg", heading_deg, ()))))
         self.scene.set_pose(oid, T)
@@ -309,6 +408,8 @@ class World:
             )
         if obj.object_id not in self.scene:
             raise ValueError(f"object {name!r} was already removed")
+        if obj.object_id in self._holds:  # the hand lets go first
+            self.release(obj.object_id, settle=False)
         self._removed[obj.name] = obj
         self.scene.remove(obj.object_id)
 
@@ -392,6 +493,8 @@ class World:
         for a in agents:
             a.update_memory_frame()
         t3 = _clock()
+        if self._holds:
+            self._carry_held()
         self.update_scene()
         cost["motion"] += t2 - t1
         cost["memory"] += t3 - t2
