@@ -279,7 +279,7 @@ def _check_references(data: dict, text: str, source: str) -> None:
                 continue
             look = key == "target" and e["do"] == "look"  # an agent, or one of its segments, too
             allowed = set(names) | agents if look else set(names)
-            if key not in e or e[key] in allowed or (key == "place" and not isinstance(e[key], str)):
+            if key not in e or not isinstance(e[key], str) or e[key] in allowed:
                 continue
             agent, sep, segment = e[key].partition("/")
             if look and sep and agent in agents:
