@@ -26,6 +26,8 @@ SCENES = [
     "bar-unknown",
     "bar-clink",
     "bar-conversation",
+    "bar-drink",
+    "bar-two-hands",
 ]
 
 

@@ -77,7 +77,14 @@ class BehaviourParams:
                 f"grip_margin (<= 0.1 m), lift_m, carry_m (<= 0.5 m) and mouth_forward_m (<= 0.3 m) must be "
                 f"hand-sized, got {self.grip_margin!r}, {self.lift_m!r}, {self.carry_m!r}, {self.mouth_forward_m!r}"
             )
-        for name in ("correction_duration", "fitts_b", "min_duration", "retract_width", "lean_duration", "hold_duration"):
+        for name in (
+            "correction_duration",
+            "fitts_b",
+            "min_duration",
+            "retract_width",
+            "lean_duration",
+            "hold_duration",
+        ):
             setattr(self, name, check_positive(name, getattr(self, name)))
         for name in (
             "hand_delay",

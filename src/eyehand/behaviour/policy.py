@@ -60,17 +60,17 @@ import numpy as np
 from ..memory.base import Visibility
 from .commands import (
     AddNote,
-    Grasp,
-    MoveHeld,
-    Release,
     Command,
     EnterPhase,
     Finish,
+    Grasp,
     Lean,
     LookAtPoint,
     LookDirection,
+    MoveHeld,
     ReachFromMemory,
     ReachVisually,
+    Release,
     Retract,
     ScoreRetarget,
     SetAttention,
@@ -451,8 +451,8 @@ class _Step:
             if r.action in ("drink", "put_down"):
                 self.start_held_action()
                 return
-            b = believed_in_world(self.senses, r.target_id)
-            self.s = replace(self.s, target_start=None if b is None else (float(b[0]), float(b[1]), float(b[2])))
+            p0 = believed_in_world(self.senses, r.target_id)
+            self.s = replace(self.s, target_start=None if p0 is None else (float(p0[0]), float(p0[1]), float(p0[2])))
             if s.hand is None:
                 self.set_hand(self.choose_hand(r.target_id))
             if self.senses.seen_now(r.target_id) is not None:

@@ -27,13 +27,13 @@ from ..behaviour.commands import (
     EnterPhase,
     Finish,
     Grasp,
-    MoveHeld,
-    Release,
     Lean,
     LookAtPoint,
     LookDirection,
+    MoveHeld,
     ReachFromMemory,
     ReachVisually,
+    Release,
     Retract,
     ScoreRetarget,
     SetAttention,
@@ -410,18 +410,19 @@ class Agent:
         hand: ``ValueError`` when ``hand`` (or, with None, both hands) already holds something."""
         if hand is not None:
             check_choice("hand", hand, HANDS)
-            if self.holding(hand) is not None:
+            in_hand = self.holding(hand)
+            if in_hand is not None:
                 raise ValueError(
                     f"agent {self.name!r}: the {hand} hand already holds "
-                    f"{self.world.name_of(self.holding(hand))!r}; put it down first"
+                    f"{self.world.name_of(in_hand)!r}; put it down first"
                 )
-        elif all(self.holding(h) is not None for h in HANDS):
+        elif all(self.state.held.get(h) is not None for h in HANDS):
             raise ValueError(f"agent {self.name!r}: both hands are full; put something down first")
         obj = self.world.object_named(target)
         if obj.object_id in self.state.held.values():
             raise ValueError(f"agent {self.name!r} already holds {target!r}")
         if hand is None:  # the free hand when the other is full
-            full = [h for h in HANDS if self.holding(h) is not None]
+            full = [h for h in HANDS if self.state.held.get(h) is not None]
             hand = cast(Side, next(h for h in HANDS if h not in full)) if full else None
         return self._request(target, hand, "pick_up")
 
@@ -723,7 +724,9 @@ class Agent:
         ids = getattr(self, "_hand_ids", None)
         if ids is None:
             segs = [self.world.scene.get(int(i)) for i in self.body_ids]
-            ids = self._hand_ids = tuple(o.object_id for o in segs if o.owner[1] in ("hand_r", "hand_l"))
+            ids = self._hand_ids = tuple(
+                o.object_id for o in segs if o.owner is not None and o.owner[1] in ("hand_r", "hand_l")
+            )
         return ids
 
     def decide(self, t: float) -> None:

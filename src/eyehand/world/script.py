@@ -129,10 +129,7 @@ def check_entry(entry: dict, where: str = "event") -> dict:
             raise ValueError(f"{where}: kind = {entry.get('kind')!r} must be one of {', '.join(SOUND_KINDS)}")
     if do == "put_down":
         pl = entry["place"]
-        if not (
-            _is_name(pl)
-            or (isinstance(pl, (list, tuple)) and len(pl) == 3 and all(map(_is_finite, pl)))
-        ):
+        if not (_is_name(pl) or (isinstance(pl, (list, tuple)) and len(pl) == 3 and all(map(_is_finite, pl)))):
             raise ValueError(f"{where}: place = {pl!r} must be an object name or [x, y, z], 3 finite numbers")
         if not isinstance(pl, str) and any(abs(x) > WORLD_LIMIT_M for x in pl):
             raise ValueError(

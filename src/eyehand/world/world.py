@@ -22,12 +22,12 @@ import numpy as np
 
 from ..attention import AttentionScheduler
 from ..attention.levels import check_level
+from ..behaviour.grasp import true_grasp_point
 from ..hearing import Sound
 from ..memory import EventLog, IconicMemory, LayeredMemory
 from ..memory.base import MemoryModel
 from ..scene import Scene
 from ..scene.scene import SceneObject
-from ..behaviour.grasp import true_grasp_point
 from ..transforms import invert, rot_z, transform
 from ..types import Side
 from ..validate import (
