@@ -114,24 +114,24 @@ def fcl_distance(fcl, o1, o2, s=FCL_SCALE) -> float:
 
 
 # ------------------------------------------------------------------------------------- brute force
-def shape_boundary_points(kind, p, n_rim=4000):
-    """Points whose convex hull is the primitive (box: its corners) or, for a cylinder, inscribed in
-    it (two rims of ``n_rim`` points: within ``radius * (pi / n_rim)**2 / 2`` of the surface)."""
+def shape_boundary_points(kind, p, n_rim=400, grow=1.0):
+    """Points whose convex hull is the primitive (box: its corners) or, for a cylinder, the prism on
+    two regular ``n_rim``-gons: inscribed (``grow`` 1) or circumscribed (``grow`` 1 / cos(pi / n_rim))."""
     if kind == BOX:
         c = np.array([[(k >> 2) & 1, (k >> 1) & 1, k & 1] for k in range(8)], dtype=float) * 2 - 1
         return c * np.asarray(p[:3])
     phi = np.linspace(0.0, 2 * np.pi, n_rim, endpoint=False)
-    ring = np.column_stack([p[0] * np.cos(phi), p[0] * np.sin(phi), np.zeros(n_rim)])
+    ring = grow * p[0] * np.column_stack([np.cos(phi), np.sin(phi), np.zeros(n_rim)])
     return np.concatenate([ring + [0, 0, p[1]], ring - [0, 0, p[1]]])
 
 
-def hull_penetration(kind, p, a, b) -> float:
-    """Penetration depth of segment a-b (object frame) into a box or cylinder: the distance from
-    the origin to the boundary of the Minkowski difference shape - segment, from its convex hull
-    (scipy's qhull): exact for a box, a lower bound within 1e-6 for a cylinder."""
+def hull_penetration(kind, p, a, b, **kw) -> float:
+    """Penetration depth of segment a-b (object frame) into a polytope: the distance from the
+    origin to the boundary of the Minkowski difference shape - segment, from its convex hull
+    (scipy's qhull)."""
     from scipy.spatial import ConvexHull
 
-    X = shape_boundary_points(kind, p)
+    X = shape_boundary_points(kind, p, **kw)
     hull = ConvexHull(np.concatenate([X - a, X - b]))
     return float(-hull.equations[:, 3].max())
 
@@ -160,7 +160,7 @@ def point_segment_distance(X, c, e):
 
 def brute_penetration(kind, p, a, b) -> float:
     """Penetration depth of segment a-b (object frame) into the shape, by an independent route."""
-    if kind in (BOX, CYLINDER):
+    if kind == BOX:
         return hull_penetration(kind, p, a, b)
     if kind == SPHERE:  # a ball's depth is its deepest point's
         return -grid_min(lambda t: np.linalg.norm(a + t[:, None] * (b - a), axis=1) - p[0])
@@ -203,7 +203,16 @@ def test_penetration_depth_matches_brute_force(kind):
         if mine >= -r - 1e-6:  # the axis itself must be inside for a depth test worth the name
             continue
         n_pen += 1
-        depth = brute_penetration(kind, p, to_object(T, a), to_object(T, b))
+        a_obj, b_obj = to_object(T, a), to_object(T, b)
+        if kind == CYLINDER:
+            # the depth lies between those of the inscribed and the circumscribed 400-gon prisms
+            # (they differ by radius * (1 / cos(pi / 400) - 1), about 3e-5 radius)
+            n_rim = 400
+            lo = hull_penetration(kind, p, a_obj, b_obj, n_rim=n_rim)
+            hi = hull_penetration(kind, p, a_obj, b_obj, n_rim=n_rim, grow=1.0 / np.cos(np.pi / n_rim))
+            assert lo - 1e-9 <= -(mine + r) <= hi + 1e-9, (lo, -(mine + r), hi, a, b, r, T, p)
+            continue
+        depth = brute_penetration(kind, p, a_obj, b_obj)
         assert mine == pytest.approx(-depth - r, abs=2e-6), (kind, a, b, r, T, p)
 
 
@@ -431,3 +440,116 @@ def test_body_capsules_as_obstacles():
 
 def test_kinds_are_distinct_constants():
     assert sorted({BOX, SPHERE, CYLINDER, CAPSULE, MESH}) == [0, 1, 2, 3, 4]
+
+
+# ------------------------------------------------------------------------------------- meshes
+def torus_mesh():
+    import trimesh
+
+    return trimesh.creation.torus(0.15, 0.05, major_sections=24, minor_sections=12)
+
+
+def box_sd(X, h):
+    """Signed distance of points X (k, 3) to the axis-aligned box of half extents h (closed form)."""
+    q = np.abs(X) - h
+    return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+
+
+def test_mesh_separation_matches_fcl():
+    fcl = pytest.importorskip("fcl", reason="python-fcl is not installed (pip install python-fcl)")
+    rng = np.random.default_rng(8)
+    scene = Scene()
+    T = rand_pose(rng)
+    scene.add_mesh(torus_mesh(), T)
+    obs = Obstacles.from_scene(scene)
+    assert obs.kind.tolist() == [MESH] and obs.params[0, 6] == 1.0  # closed
+    V = np.asarray(scene.objects[0].mesh.vertices)
+    F = np.asarray(scene.objects[0].mesh.faces)
+    bvh = fcl.BVHModel()
+    bvh.beginModel(len(V), len(F))
+    bvh.addSubModel(V * FCL_SCALE, F)
+    bvh.endModel()
+    fobj = fcl.CollisionObject(bvh, fcl.Transform(T[:3, :3], T[:3, 3] * FCL_SCALE))
+    n_sep = 0
+    for _ in range(280):
+        a, b, r = random_capsule(rng, 0.3)
+        mine = capsule_distances(a, b, r, obs)[0, 0]
+        if mine <= 1e-5:
+            continue
+        n_sep += 1
+        ref = fcl_distance(fcl, fcl_capsule(fcl, a, b, r), fobj)
+        assert mine == pytest.approx(ref, abs=1e-6)
+    assert n_sep >= 200
+
+
+def test_mesh_inside_sign_and_depth():
+    import trimesh
+
+    rng = np.random.default_rng(9)
+    # a torus: the sign of points away from the surface agrees with the analytic torus
+    scene = Scene()
+    T = rand_pose(rng)
+    scene.add_mesh(torus_mesh(), T)
+    obs = Obstacles.from_scene(scene)
+    X = rng.uniform(-0.22, 0.22, (1500, 3))
+    Xw = X @ T[:3, :3].T + T[:3, 3]
+    d = capsule_distances(Xw, Xw, 0.0, obs)[:, 0]
+    exact = np.hypot(np.hypot(X[:, 0], X[:, 1]) - 0.15, X[:, 2]) - 0.05
+    far = np.abs(exact) > 3e-3  # the 24 x 12 tessellation is within 3 mm of the torus
+    assert far.sum() > 1000 and (exact < 0).sum() > 100
+    np.testing.assert_array_equal(np.sign(d[far]), np.sign(exact[far]))
+    # a box mesh: the depth is the deepest axis point's (the exact box signed distance)
+    h = np.array([0.15, 0.1, 0.05])
+    scene = Scene()
+    T = rand_pose(rng)
+    scene.add_mesh(trimesh.creation.box(extents=2 * h), T)
+    obs = Obstacles.from_scene(scene)
+    n_in = 0
+    for _ in range(200):
+        a = rng.uniform(-0.2, 0.2, 3)
+        b = a + rng.normal(size=3) * 0.1
+        r = rng.uniform(0.0, 0.03)
+        want = grid_min(lambda t: box_sd(a + t[:, None] * (b - a), h)) - r  # convex in t: exact
+        got = capsule_distances(T[:3, :3] @ a + T[:3, 3], T[:3, :3] @ b + T[:3, 3], r, obs)[0, 0]
+        if want < -r:
+            n_in += 1
+            assert want - 1e-9 <= got <= want + 1e-5  # sampled then refined: never too deep
+        else:
+            assert got == pytest.approx(want, abs=1e-7)  # apart or only the radius overlaps: exact
+    assert n_in > 30
+
+
+def test_open_mesh_is_a_surface():
+    import trimesh
+
+    h = np.array([0.1, 0.1, 0.1])
+    box = trimesh.creation.box(extents=2 * h)
+    top = np.flatnonzero(box.face_normals[:, 2] > 0.5)
+    open_box = trimesh.Trimesh(box.vertices, np.delete(box.faces, top, axis=0), process=False)
+    scene = Scene()
+    scene.add_mesh(open_box)
+    obs = Obstacles.from_scene(scene)
+    assert obs.params[0, 6] == 0.0  # open
+    # a point inside: its distance to the walls, unsigned
+    assert capsule_distances(np.zeros(3), np.zeros(3), 0.01, obs)[0, 0] == pytest.approx(0.09)
+    # crossing a wall: the axis touches the surface, so -r, never deeper
+    d = capsule_distances([-0.3, 0.0, 0.0], [0.0, 0.0, 0.0], 0.02, obs)[0, 0]
+    assert d == pytest.approx(-0.02)
+    # through the open top: apart from the walls
+    d = capsule_distances([0.0, 0.0, 0.0], [0.0, 0.0, 0.5], 0.02, obs)[0, 0]
+    assert d == pytest.approx(0.08)
+
+
+def test_mesh_in_a_mixed_scene_and_contacts():
+    rng = np.random.default_rng(11)
+    scene = Scene()
+    scene.add_box((1.0, 0.7, 0.04), transform(t=(0.0, 0.6, 0.7)))
+    scene.add_mesh(torus_mesh(), transform(t=(0.2, 0.6, 0.77)))
+    obs = Obstacles.from_scene(scene)
+    A = rng.uniform([-0.4, 0.3, 0.65], [0.4, 0.9, 1.0], (200, 3))
+    B = A + rng.normal(size=(200, 3)) * 0.1
+    D = capsule_distances(A, B, 0.02, obs)
+    np.testing.assert_allclose(capsule_clearance(A, B, 0.02, obs), D.min(axis=1), atol=1e-12)
+    np.testing.assert_allclose(capsule_clearance(A, B, 0.02, obs, cutoff=0.03), np.minimum(D.min(axis=1), 0.03))
+    c = closest_contacts(A, B, 0.02, obs)
+    np.testing.assert_allclose(c.point_on_capsule - c.point_on_obstacle, c.distance[:, None] * c.normal, atol=1e-9)

@@ -36,6 +36,7 @@ CYLINDER_ITERATIONS = 48  # bisection steps of the convex 1-D minimisation (t to
 CIRCLE_SAMPLES = 24  # coarse samples of the cylinder's rim family of penetration directions
 GOLDEN_ITERATIONS = 48
 MESH_DEPTH_SAMPLES = 9  # axis points whose depth is sampled inside a closed mesh (then refined)
+MESH_GOLDEN_ITERATIONS = 20  # golden-section steps refining the deepest axis point
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -500,50 +501,51 @@ def seg_cylinder(ax, ay, az, bx, by, bz, radius, half):
 # ---------------------------------------------------------------------------------------- mesh
 @numba.njit(cache=True, nogil=True)
 def point_triangle_closest(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
-    """Closest point of triangle a-b-c to p (Ericson 2005, 5.1.5)."""
+    """Closest point of triangle a-b-c to p and its feature (Ericson 2005, 5.1.5): 0, 1, 2 the
+    vertices a, b, c; 3, 4, 5 the edges ab, bc, ca; 6 the face."""
     abx, aby, abz = bx - ax, by - ay, bz - az
     acx, acy, acz = cx - ax, cy - ay, cz - az
     apx, apy, apz = px - ax, py - ay, pz - az
     d1 = abx * apx + aby * apy + abz * apz
     d2 = acx * apx + acy * apy + acz * apz
     if d1 <= 0.0 and d2 <= 0.0:
-        return ax, ay, az
+        return ax, ay, az, 0
     bpx, bpy, bpz = px - bx, py - by, pz - bz
     d3 = abx * bpx + aby * bpy + abz * bpz
     d4 = acx * bpx + acy * bpy + acz * bpz
     if d3 >= 0.0 and d4 <= d3:
-        return bx, by, bz
+        return bx, by, bz, 1
     vc = d1 * d4 - d3 * d2
     if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
         v = d1 / (d1 - d3)
-        return ax + v * abx, ay + v * aby, az + v * abz
+        return ax + v * abx, ay + v * aby, az + v * abz, 3
     cpx, cpy, cpz = px - cx, py - cy, pz - cz
     d5 = abx * cpx + aby * cpy + abz * cpz
     d6 = acx * cpx + acy * cpy + acz * cpz
     if d6 >= 0.0 and d5 <= d6:
-        return cx, cy, cz
+        return cx, cy, cz, 2
     vb = d5 * d2 - d1 * d6
     if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
         w = d2 / (d2 - d6)
-        return ax + w * acx, ay + w * acy, az + w * acz
+        return ax + w * acx, ay + w * acy, az + w * acz, 5
     va = d3 * d6 - d5 * d4
     if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
         w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        return bx + w * (cx - bx), by + w * (cy - by), bz + w * (cz - bz)
+        return bx + w * (cx - bx), by + w * (cy - by), bz + w * (cz - bz), 4
     den = va + vb + vc
-    if den == 0.0:  # degenerate triangle: fall back on its longest edge
-        return ax, ay, az
+    if den == 0.0:  # degenerate triangle (the scene drops zero-area faces)
+        return ax, ay, az, 0
     v = vb / den
     w = vc / den
-    return ax + abx * v + acx * w, ay + aby * v + acy * w, az + abz * v + acz * w
+    return ax + abx * v + acx * w, ay + aby * v + acy * w, az + abz * v + acz * w, 6
 
 
 @numba.njit(cache=True, nogil=True)
-def seg_triangle(ax, ay, az, bx, by, bz, tri):
+def seg_triangle(ax, ay, az, bx, by, bz, tri, f):
     """Exact ``(dist^2, t, q)`` of segment a-b to triangle ``tri`` (3, 3); 0 when it crosses."""
-    v0x, v0y, v0z = tri[0, 0], tri[0, 1], tri[0, 2]
-    v1x, v1y, v1z = tri[1, 0], tri[1, 1], tri[1, 2]
-    v2x, v2y, v2z = tri[2, 0], tri[2, 1], tri[2, 2]
+    v0x, v0y, v0z = tri[f, 0, 0], tri[f, 0, 1], tri[f, 0, 2]
+    v1x, v1y, v1z = tri[f, 1, 0], tri[f, 1, 1], tri[f, 1, 2]
+    v2x, v2y, v2z = tri[f, 2, 0], tri[f, 2, 1], tri[f, 2, 2]
     e1x, e1y, e1z = v1x - v0x, v1y - v0y, v1z - v0z
     e2x, e2y, e2z = v2x - v0x, v2y - v0y, v2z - v0z
     nx, ny, nz = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
@@ -569,7 +571,7 @@ def seg_triangle(ax, ay, az, bx, by, bz, tri):
     bqx, bqy, bqz = v0x, v0y, v0z
     for k in range(2):
         px, py, pz = (ax, ay, az) if k == 0 else (bx, by, bz)
-        qx, qy, qz = point_triangle_closest(px, py, pz, v0x, v0y, v0z, v1x, v1y, v1z, v2x, v2y, v2z)
+        qx, qy, qz, _ = point_triangle_closest(px, py, pz, v0x, v0y, v0z, v1x, v1y, v1z, v2x, v2y, v2z)
         d2 = (px - qx) ** 2 + (py - qy) ** 2 + (pz - qz) ** 2
         if d2 < best:
             best = d2
@@ -594,80 +596,76 @@ def seg_triangle(ax, ay, az, bx, by, bz, tri):
 
 
 @numba.njit(cache=True, nogil=True)
-def winding_number(px, py, pz, triangles, start, count):
-    """Generalised winding number of a triangle soup about p (solid angles, Van Oosterom &
-    Strackee 1983): 1 inside a closed outward-wound mesh, 0 outside, robust to edge hits."""
-    total = 0.0
-    for f in range(start, start + count):
-        ax, ay, az = triangles[f, 0, 0] - px, triangles[f, 0, 1] - py, triangles[f, 0, 2] - pz
-        bx, by, bz = triangles[f, 1, 0] - px, triangles[f, 1, 1] - py, triangles[f, 1, 2] - pz
-        cx, cy, cz = triangles[f, 2, 0] - px, triangles[f, 2, 1] - py, triangles[f, 2, 2] - pz
-        la = math.sqrt(ax * ax + ay * ay + az * az)
-        lb = math.sqrt(bx * bx + by * by + bz * bz)
-        lc = math.sqrt(cx * cx + cy * cy + cz * cz)
-        det = ax * (by * cz - bz * cy) - ay * (bx * cz - bz * cx) + az * (bx * cy - by * cx)
-        den = la * lb * lc + (ax * bx + ay * by + az * bz) * lc
-        den += (bx * cx + by * cy + bz * cz) * la + (cx * ax + cy * ay + cz * az) * lb
-        total += 2.0 * math.atan2(det, den)
-    return total / (4.0 * math.pi)
-
-
-@numba.njit(cache=True, nogil=True)
 def point_mesh_closest(px, py, pz, triangles, tri_sphere, start, count):
-    """``(dist^2, q)``: the closest point of the triangles to p (bounding spheres prune)."""
+    """``(dist^2, q, triangle, feature)``: the closest point of the triangles to p (bounding
+    spheres prune)."""
     best = np.inf
     bqx, bqy, bqz = px, py, pz
+    bf = start
+    bfeat = 6
     for f in range(start, start + count):
         cx, cy, cz = tri_sphere[f, 0] - px, tri_sphere[f, 1] - py, tri_sphere[f, 2] - pz
         lb = math.sqrt(cx * cx + cy * cy + cz * cz) - tri_sphere[f, 3]
         if lb > 0.0 and lb * lb >= best:
             continue
-        tri = triangles[f]
-        qx, qy, qz = point_triangle_closest(
+        tri = triangles
+        fi = f
+        qx, qy, qz, feat = point_triangle_closest(
             px,
             py,
             pz,
-            tri[0, 0],
-            tri[0, 1],
-            tri[0, 2],
-            tri[1, 0],
-            tri[1, 1],
-            tri[1, 2],
-            tri[2, 0],
-            tri[2, 1],
-            tri[2, 2],
+            tri[fi, 0, 0],
+            tri[fi, 0, 1],
+            tri[fi, 0, 2],
+            tri[fi, 1, 0],
+            tri[fi, 1, 1],
+            tri[fi, 1, 2],
+            tri[fi, 2, 0],
+            tri[fi, 2, 1],
+            tri[fi, 2, 2],
         )
         d2 = (px - qx) ** 2 + (py - qy) ** 2 + (pz - qz) ** 2
         if d2 < best:
             best = d2
             bqx, bqy, bqz = qx, qy, qz
-    return best, bqx, bqy, bqz
+            bf = f
+            bfeat = feat
+    return best, bqx, bqy, bqz, bf, bfeat
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _outside(px, py, pz, qx, qy, qz, pseudo, f, feat):
+    """Whether p is outside a closed mesh, from its closest point q on triangle ``f`` (feature
+    ``feat``): the sign of (p - q) . the feature's angle-weighted pseudonormal (Baerentzen & Aanaes 2005)."""
+    return (px - qx) * pseudo[f, feat, 0] + (py - qy) * pseudo[f, feat, 1] + (pz - qz) * pseudo[f, feat, 2] >= 0.0
 
 
 @numba.njit(cache=True, nogil=True)
-def _mesh_point_sd(px, py, pz, triangles, tri_sphere, start, count):
-    d2, qx, qy, qz = point_mesh_closest(px, py, pz, triangles, tri_sphere, start, count)
+def mesh_point_sd(px, py, pz, triangles, tri_sphere, pseudo, start, count):
+    """Signed distance of a point to a closed mesh (negative inside) and its closest point."""
+    d2, qx, qy, qz, f, feat = point_mesh_closest(px, py, pz, triangles, tri_sphere, start, count)
     d = math.sqrt(d2)
-    if winding_number(px, py, pz, triangles, start, count) > 0.5:
-        return -d, qx, qy, qz
-    return d, qx, qy, qz
+    if _outside(px, py, pz, qx, qy, qz, pseudo, f, feat):
+        return d, qx, qy, qz
+    return -d, qx, qy, qz
 
 
 @numba.njit(cache=True, nogil=True)
-def seg_mesh(ax, ay, az, bx, by, bz, triangles, tri_sphere, start, count, closed, lo, hi, cap):
+def seg_mesh(ax, ay, az, bx, by, bz, triangles, tri_sphere, pseudo, start, count, closed, cap):
     """Segment vs triangle mesh (object frame).
 
-    Apart: the exact distance to the triangle soup. A closed mesh also has an inside (winding
-    number); when the segment crosses its surface or lies inside, ``sd`` is the smallest signed
-    distance of the axis points to the surface (the deepest point), found on
-    ``MESH_DEPTH_SAMPLES`` evenly spaced points and refined by golden section. An open mesh is a
-    surface only: crossing it gives 0, never less. ``cap`` (segment units) lets far triangles be
-    skipped: a returned value above ``cap`` is a lower bound, not the distance.
+    Apart: the exact distance to the triangle soup. A closed mesh also has an inside (the sign of
+    the closest feature's pseudonormal); when the segment crosses its surface or lies inside,
+    ``sd`` is the smallest signed distance of the axis points to the surface (the deepest
+    point), found on ``MESH_DEPTH_SAMPLES`` evenly spaced points and refined by golden section.
+    An open mesh is a surface only: crossing it gives 0, never less. ``cap`` (segment units) lets
+    far triangles be skipped: a returned value above ``cap`` is a lower bound, not the distance.
     """
     dx, dy, dz = bx - ax, by - ay, bz - az
     best = np.inf
     bt = 0.0
     bqx, bqy, bqz = ax, ay, az
+    bf = start
     crossed = False
     lim = cap
     for f in range(start, start + count):
@@ -679,21 +677,31 @@ def seg_mesh(ax, ay, az, bx, by, bz, triangles, tri_sphere, start, count, closed
         lb = math.sqrt(cx * cx + cy * cy + cz * cz) - tri_sphere[f, 3]
         if lb >= lim and lb > 0.0:
             continue
-        d2, t, qx, qy, qz = seg_triangle(ax, ay, az, bx, by, bz, triangles[f])
+        d2, t, qx, qy, qz = seg_triangle(ax, ay, az, bx, by, bz, triangles, f)
         if d2 < best:
             best = d2
             bt = t
             bqx, bqy, bqz = qx, qy, qz
+            bf = f
             lim = min(cap, math.sqrt(d2))
             if d2 == 0.0:
                 crossed = True
-                if not closed:
-                    break
+                break
     inside = False
     if closed and not crossed:
-        # the whole segment is on one side: test an end point (only worth it within the bounds)
-        if lo[0] <= ax <= hi[0] and lo[1] <= ay <= hi[1] and lo[2] <= az <= hi[2]:
-            inside = winding_number(ax, ay, az, triangles, start, count) > 0.5
+        if best == np.inf:  # every triangle pruned: the end point decides (its closest feature)
+            v, _, _, _ = mesh_point_sd(ax, ay, az, triangles, tri_sphere, pseudo, start, count)
+            inside = v < 0.0
+        else:
+            # the whole segment is on one side: its closest point's side
+            sx, sy, sz = ax + bt * dx, ay + bt * dy, az + bt * dz
+            tri = triangles
+            fi = bf
+            qx, qy, qz, feat = point_triangle_closest(
+                sx, sy, sz, tri[fi, 0, 0], tri[fi, 0, 1], tri[fi, 0, 2], tri[fi, 1, 0], tri[fi, 1, 1], tri[fi, 1, 2], tri[fi, 2, 0], tri[fi, 2, 1],
+                tri[fi, 2, 2],
+            )  # fmt: skip
+            inside = not _outside(sx, sy, sz, qx, qy, qz, pseudo, bf, feat)
     if closed and (crossed or inside):
         # deepest axis point: samples, then golden section around the best one
         m = MESH_DEPTH_SAMPLES
@@ -701,7 +709,9 @@ def seg_mesh(ax, ay, az, bx, by, bz, triangles, tri_sphere, start, count, closed
         bi = 0
         for i in range(m):
             t = i / (m - 1)
-            v, _, _, _ = _mesh_point_sd(ax + t * dx, ay + t * dy, az + t * dz, triangles, tri_sphere, start, count)
+            v, _, _, _ = mesh_point_sd(
+                ax + t * dx, ay + t * dy, az + t * dz, triangles, tri_sphere, pseudo, start, count
+            )
             if v < bsd:
                 bsd = v
                 bi = i
@@ -710,75 +720,57 @@ def seg_mesh(ax, ay, az, bx, by, bz, triangles, tri_sphere, start, count, closed
         gr = 0.5 * (math.sqrt(5.0) - 1.0)
         x1 = hi_t - gr * (hi_t - lo_t)
         x2 = lo_t + gr * (hi_t - lo_t)
-        f1, _, _, _ = _mesh_point_sd(ax + x1 * dx, ay + x1 * dy, az + x1 * dz, triangles, tri_sphere, start, count)
-        f2, _, _, _ = _mesh_point_sd(ax + x2 * dx, ay + x2 * dy, az + x2 * dz, triangles, tri_sphere, start, count)
-        for _ in range(24):
+        f1, _, _, _ = mesh_point_sd(
+            ax + x1 * dx, ay + x1 * dy, az + x1 * dz, triangles, tri_sphere, pseudo, start, count
+        )
+        f2, _, _, _ = mesh_point_sd(
+            ax + x2 * dx, ay + x2 * dy, az + x2 * dz, triangles, tri_sphere, pseudo, start, count
+        )
+        for _ in range(MESH_GOLDEN_ITERATIONS):
             if f1 < f2:
                 hi_t = x2
                 x2, f2 = x1, f1
                 x1 = hi_t - gr * (hi_t - lo_t)
-                f1, _, _, _ = _mesh_point_sd(
-                    ax + x1 * dx, ay + x1 * dy, az + x1 * dz, triangles, tri_sphere, start, count
+                f1, _, _, _ = mesh_point_sd(
+                    ax + x1 * dx, ay + x1 * dy, az + x1 * dz, triangles, tri_sphere, pseudo, start, count
                 )
             else:
                 lo_t = x1
                 x1, f1 = x2, f2
                 x2 = lo_t + gr * (hi_t - lo_t)
-                f2, _, _, _ = _mesh_point_sd(
-                    ax + x2 * dx, ay + x2 * dy, az + x2 * dz, triangles, tri_sphere, start, count
+                f2, _, _, _ = mesh_point_sd(
+                    ax + x2 * dx, ay + x2 * dy, az + x2 * dz, triangles, tri_sphere, pseudo, start, count
                 )
         tt = bi / (m - 1)
         if min(f1, f2) < bsd:
             bsd = min(f1, f2)
             tt = x1 if f1 < f2 else x2
         if bsd >= 0.0:  # crossing with every sample outside: the crossing point itself
-            sx, sy, sz = ax + bt * dx, ay + bt * dy, az + bt * dz
-            nx, ny, nz = _face_normal(triangles, start, count, sx, sy, sz)
+            nx, ny, nz = _face_normal(triangles, bf)
             return 0.0, bt, nx, ny, nz
         px, py, pz = ax + tt * dx, ay + tt * dy, az + tt * dz
-        v, qx, qy, qz = _mesh_point_sd(px, py, pz, triangles, tri_sphere, start, count)
+        v, qx, qy, qz = mesh_point_sd(px, py, pz, triangles, tri_sphere, pseudo, start, count)
         vx, vy, vz = qx - px, qy - py, qz - pz  # inside: toward the surface is out
         mm = math.sqrt(vx * vx + vy * vy + vz * vz)
         if mm > _EPS:
             return v, tt, vx / mm, vy / mm, vz / mm
-        nx, ny, nz = _face_normal(triangles, start, count, px, py, pz)
+        nx, ny, nz = _face_normal(triangles, bf)
         return v, tt, nx, ny, nz
     d = math.sqrt(best)
     sx, sy, sz = ax + bt * dx, ay + bt * dy, az + bt * dz
     if d > TINY:
         return d, bt, (sx - bqx) / d, (sy - bqy) / d, (sz - bqz) / d
-    nx, ny, nz = _face_normal(triangles, start, count, sx, sy, sz)
+    nx, ny, nz = _face_normal(triangles, bf)
     return d, bt, nx, ny, nz
 
 
 @numba.njit(cache=True, nogil=True)
-def _face_normal(triangles, start, count, px, py, pz):
-    """Unit normal of the triangle nearest to p (the contact normal where distance is zero)."""
-    best = np.inf
-    bf = start
-    for f in range(start, start + count):
-        tri = triangles[f]
-        qx, qy, qz = point_triangle_closest(
-            px,
-            py,
-            pz,
-            tri[0, 0],
-            tri[0, 1],
-            tri[0, 2],
-            tri[1, 0],
-            tri[1, 1],
-            tri[1, 2],
-            tri[2, 0],
-            tri[2, 1],
-            tri[2, 2],
-        )
-        d2 = (px - qx) ** 2 + (py - qy) ** 2 + (pz - qz) ** 2
-        if d2 < best:
-            best = d2
-            bf = f
-    tri = triangles[bf]
-    e1x, e1y, e1z = tri[1, 0] - tri[0, 0], tri[1, 1] - tri[0, 1], tri[1, 2] - tri[0, 2]
-    e2x, e2y, e2z = tri[2, 0] - tri[0, 0], tri[2, 1] - tri[0, 1], tri[2, 2] - tri[0, 2]
+def _face_normal(triangles, f):
+    """Unit normal of triangle ``f`` (the contact normal where the distance is zero)."""
+    tri = triangles
+    fi = f
+    e1x, e1y, e1z = tri[fi, 1, 0] - tri[fi, 0, 0], tri[fi, 1, 1] - tri[fi, 0, 1], tri[fi, 1, 2] - tri[fi, 0, 2]
+    e2x, e2y, e2z = tri[fi, 2, 0] - tri[fi, 0, 0], tri[fi, 2, 1] - tri[fi, 0, 1], tri[fi, 2, 2] - tri[fi, 0, 2]
     nx, ny, nz = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
     m = math.sqrt(nx * nx + ny * ny + nz * nz)
     if m < _EPS:
@@ -789,47 +781,42 @@ def _face_normal(triangles, start, count, px, py, pz):
 # ---------------------------------------------------------------------------------------- dispatch
 @numba.njit(cache=True, nogil=True)
 def seg_obstacle(
-    ax, ay, az, bx, by, bz, j, kind, world2object, params, tri_start, tri_count, triangles, tri_sphere, cap
+    ax, ay, az, bx, by, bz, j, kind, world2object, params, tri_start, tri_count, triangles, tri_sphere, pseudo, cap
 ):
     """Segment (world) vs obstacle ``j``: ``(sd, t, n_world)`` as the ``seg_*`` kernels."""
-    M = world2object[j]
-    oax = M[0, 0] * ax + M[0, 1] * ay + M[0, 2] * az + M[0, 3]
-    oay = M[1, 0] * ax + M[1, 1] * ay + M[1, 2] * az + M[1, 3]
-    oaz = M[2, 0] * ax + M[2, 1] * ay + M[2, 2] * az + M[2, 3]
-    obx = M[0, 0] * bx + M[0, 1] * by + M[0, 2] * bz + M[0, 3]
-    oby = M[1, 0] * bx + M[1, 1] * by + M[1, 2] * bz + M[1, 3]
-    obz = M[2, 0] * bx + M[2, 1] * by + M[2, 2] * bz + M[2, 3]
-    p = params[j]
+    M = world2object
+    oax = M[j, 0, 0] * ax + M[j, 0, 1] * ay + M[j, 0, 2] * az + M[j, 0, 3]
+    oay = M[j, 1, 0] * ax + M[j, 1, 1] * ay + M[j, 1, 2] * az + M[j, 1, 3]
+    oaz = M[j, 2, 0] * ax + M[j, 2, 1] * ay + M[j, 2, 2] * az + M[j, 2, 3]
+    obx = M[j, 0, 0] * bx + M[j, 0, 1] * by + M[j, 0, 2] * bz + M[j, 0, 3]
+    oby = M[j, 1, 0] * bx + M[j, 1, 1] * by + M[j, 1, 2] * bz + M[j, 1, 3]
+    obz = M[j, 2, 0] * bx + M[j, 2, 1] * by + M[j, 2, 2] * bz + M[j, 2, 3]
+    p = params
     k = kind[j]
     if k == BOX:
-        sd, t, nx, ny, nz = seg_box(oax, oay, oaz, obx, oby, obz, p[0], p[1], p[2])
+        sd, t, nx, ny, nz = seg_box(oax, oay, oaz, obx, oby, obz, p[j, 0], p[j, 1], p[j, 2])
     elif k == SPHERE:
-        sd, t, nx, ny, nz = seg_sphere(oax, oay, oaz, obx, oby, obz, p[0])
+        sd, t, nx, ny, nz = seg_sphere(oax, oay, oaz, obx, oby, obz, p[j, 0])
     elif k == CYLINDER:
-        sd, t, nx, ny, nz = seg_cylinder(oax, oay, oaz, obx, oby, obz, p[0], p[1])
+        sd, t, nx, ny, nz = seg_cylinder(oax, oay, oaz, obx, oby, obz, p[j, 0], p[j, 1])
     elif k == CAPSULE:
-        sd, t, nx, ny, nz = seg_capsule(oax, oay, oaz, obx, oby, obz, p[0], p[1], p[2], p[3], p[4], p[5], p[6])
+        sd, t, nx, ny, nz = seg_capsule(
+            oax, oay, oaz, obx, oby, obz, p[j, 0], p[j, 1], p[j, 2], p[j, 3], p[j, 4], p[j, 5], p[j, 6]
+        )
     else:
+        # the mesh's bounding box (exact segment-box distance) prunes before the triangles
+        hx, hy, hz = 0.5 * (p[j, 3] - p[j, 0]), 0.5 * (p[j, 4] - p[j, 1]), 0.5 * (p[j, 5] - p[j, 2])
+        cx, cy, cz = 0.5 * (p[j, 3] + p[j, 0]), 0.5 * (p[j, 4] + p[j, 1]), 0.5 * (p[j, 5] + p[j, 2])
+        d2, _ = seg_box_separation(oax - cx, oay - cy, oaz - cz, obx - cx, oby - cy, obz - cz, hx, hy, hz)
+        if d2 > 0.0 and math.sqrt(d2) >= cap:
+            return math.sqrt(d2), 0.0, 0.0, 0.0, 1.0  # a lower bound above the cap: enough
         sd, t, nx, ny, nz = seg_mesh(
-            oax,
-            oay,
-            oaz,
-            obx,
-            oby,
-            obz,
-            triangles,
-            tri_sphere,
-            tri_start[j],
-            tri_count[j],
-            p[6] > 0.5,
-            p[0:3],
-            p[3:6],
-            cap,
+            oax, oay, oaz, obx, oby, obz, triangles, tri_sphere, pseudo, tri_start[j], tri_count[j], p[j, 6] > 0.5, cap
         )
     # back to the world: n_world = R^T n (world2object's rotation is R)
-    wx = M[0, 0] * nx + M[1, 0] * ny + M[2, 0] * nz
-    wy = M[0, 1] * nx + M[1, 1] * ny + M[2, 1] * nz
-    wz = M[0, 2] * nx + M[1, 2] * ny + M[2, 2] * nz
+    wx = M[j, 0, 0] * nx + M[j, 1, 0] * ny + M[j, 2, 0] * nz
+    wy = M[j, 0, 1] * nx + M[j, 1, 1] * ny + M[j, 2, 1] * nz
+    wz = M[j, 0, 2] * nx + M[j, 1, 2] * ny + M[j, 2, 2] * nz
     return sd, t, wx, wy, wz
 
 
@@ -844,7 +831,7 @@ def _sphere_lower_bound(ax, ay, az, bx, by, bz, cx, cy, cz, bound):
 
 @numba.njit(cache=True, nogil=True)
 def nearest_kernel(
-    P0, P1, R, kind, world2object, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, cutoff,
+    P0, P1, R, kind, world2object, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo, cutoff,
     out_sd, out_j, out_t, out_n,
 ):  # fmt: skip
     """Per capsule, the nearest obstacle below ``cutoff`` (branch and bound on bounding spheres)."""
@@ -852,7 +839,7 @@ def nearest_kernel(
     for i in range(P0.shape[0]):
         ax, ay, az = P0[i, 0], P0[i, 1], P0[i, 2]
         bx, by, bz = P1[i, 0], P1[i, 1], P1[i, 2]
-        r = R[i]
+        r = R[i % R.shape[0]]
         best = cutoff
         bj = -1
         bt = 0.0
@@ -862,7 +849,7 @@ def nearest_kernel(
             if lb >= best:
                 continue
             sd, t, nx, ny, nz = seg_obstacle(
-                ax, ay, az, bx, by, bz, j, kind, world2object, params, tri_start, tri_count, triangles, tri_sphere,
+                ax, ay, az, bx, by, bz, j, kind, world2object, params, tri_start, tri_count, triangles, tri_sphere, pseudo,
                 best + r,
             )  # fmt: skip
             sd -= r
@@ -881,22 +868,30 @@ def nearest_kernel(
 
 @numba.njit(cache=True, nogil=True)
 def clearance_kernel(
-    P0, P1, R, kind, world2object, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, cutoff, out_sd
+    P0, P1, R, kind, world2object, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo, cutoff,
+    out_sd,
 ):  # fmt: skip
-    """Per capsule, min over obstacles of the signed distance, clipped at ``cutoff``."""
+    """Per capsule, min over obstacles of the signed distance, clipped at ``cutoff``.
+
+    Branch and bound: obstacles are visited nearest bounding sphere first, and one whose sphere
+    is no nearer than the best so far is skipped."""
     m = kind.shape[0]
+    lbs = np.empty(m)
     for i in range(P0.shape[0]):
         ax, ay, az = P0[i, 0], P0[i, 1], P0[i, 2]
         bx, by, bz = P1[i, 0], P1[i, 1], P1[i, 2]
-        r = R[i]
+        r = R[i % R.shape[0]]
         best = cutoff
         for j in range(m):
-            lb = _sphere_lower_bound(ax, ay, az, bx, by, bz, centre[j, 0], centre[j, 1], centre[j, 2], bound[j]) - r
-            if lb >= best:
-                continue
+            lbs[j] = _sphere_lower_bound(ax, ay, az, bx, by, bz, centre[j, 0], centre[j, 1], centre[j, 2], bound[j]) - r
+        order = np.argsort(lbs)
+        for jj in range(m):
+            j = order[jj]
+            if lbs[j] >= best:
+                break
             sd, _, _, _, _ = seg_obstacle(
                 ax, ay, az, bx, by, bz, j, kind, world2object, params, tri_start, tri_count, triangles, tri_sphere,
-                best + r,
+                pseudo, best + r,
             )  # fmt: skip
             sd -= r
             if sd < best:
@@ -906,20 +901,20 @@ def clearance_kernel(
 
 @numba.njit(cache=True, nogil=True)
 def first_below_kernel(
-    P0, P1, R, kind, world2object, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, margin
+    P0, P1, R, kind, world2object, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo, margin
 ):  # fmt: skip
     """Index of the first capsule whose clearance is below ``margin`` (-1 when none): early exit."""
     m = kind.shape[0]
     for i in range(P0.shape[0]):
         ax, ay, az = P0[i, 0], P0[i, 1], P0[i, 2]
         bx, by, bz = P1[i, 0], P1[i, 1], P1[i, 2]
-        r = R[i]
+        r = R[i % R.shape[0]]
         for j in range(m):
             lb = _sphere_lower_bound(ax, ay, az, bx, by, bz, centre[j, 0], centre[j, 1], centre[j, 2], bound[j]) - r
             if lb >= margin:
                 continue
             sd, _, _, _, _ = seg_obstacle(
-                ax, ay, az, bx, by, bz, j, kind, world2object, params, tri_start, tri_count, triangles, tri_sphere,
+                ax, ay, az, bx, by, bz, j, kind, world2object, params, tri_start, tri_count, triangles, tri_sphere, pseudo,
                 margin + r,
             )  # fmt: skip
             if sd - r < margin:
@@ -929,13 +924,22 @@ def first_below_kernel(
 
 @numba.njit(cache=True, nogil=True)
 def all_pairs_kernel(
-    P0, P1, R, kind, world2object, params, tri_start, tri_count, triangles, tri_sphere, out
+    P0, P1, R, kind, world2object, params, tri_start, tri_count, triangles, tri_sphere, pseudo, out
 ):  # fmt: skip
     """(n, m) signed distances, every pair evaluated."""
     for i in range(P0.shape[0]):
         for j in range(kind.shape[0]):
             sd, _, _, _, _ = seg_obstacle(
                 P0[i, 0], P0[i, 1], P0[i, 2], P1[i, 0], P1[i, 1], P1[i, 2], j, kind, world2object, params,
-                tri_start, tri_count, triangles, tri_sphere, np.inf,
+                tri_start, tri_count, triangles, tri_sphere, pseudo, np.inf,
             )  # fmt: skip
-            out[i, j] = sd - R[i]
+            out[i, j] = sd - R[i % R.shape[0]]
+
+
+@numba.njit(cache=True, nogil=True)
+def all_finite(a):
+    """Whether every entry of a float64 array is finite (one pass, no temporaries)."""
+    for v in a.ravel():
+        if not math.isfinite(v):
+            return False
+    return True

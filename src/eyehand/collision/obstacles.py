@@ -53,6 +53,33 @@ def _local_sphere(kind: int, p: np.ndarray) -> tuple[np.ndarray, float]:
     raise AssertionError(kind)
 
 
+def pseudonormals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(f, 7, 3) per triangle: the angle-weighted pseudonormals of its vertices a, b, c, of its edges
+    ab, bc, ca (the sum of the two faces' normals) and its face normal (Baerentzen & Aanaes 2005,
+    "Signed distance computation using the angle weighted pseudonormal", IEEE TVCG 11(3))."""
+    T = V[F]
+    fn = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+    fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+    vn = np.zeros((len(V), 3))
+    for k in range(3):
+        e1 = T[:, (k + 1) % 3] - T[:, k]
+        e2 = T[:, (k + 2) % 3] - T[:, k]
+        c = np.einsum("ij,ij->i", e1, e2) / (np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1))
+        np.add.at(vn, F[:, k], np.arccos(np.clip(c, -1.0, 1.0))[:, None] * fn)
+    nf = len(F)
+    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    key = np.minimum(E[:, 0], E[:, 1]).astype(np.int64) * len(V) + np.maximum(E[:, 0], E[:, 1])
+    _, inv = np.unique(key, return_inverse=True)
+    en = np.zeros((inv.max() + 1, 3))
+    np.add.at(en, inv, np.tile(fn, (3, 1)))
+    out = np.empty((nf, 7, 3))
+    out[:, 0:3] = vn[F]
+    for k in range(3):
+        out[:, 3 + k] = en[inv[k * nf : (k + 1) * nf]]
+    out[:, 6] = fn
+    return out
+
+
 def _ro(*arrays: np.ndarray) -> None:
     for a in arrays:
         a.setflags(write=False)
@@ -72,6 +99,8 @@ class Obstacles:
     tri_start, tri_count : (m,) int64 each obstacle's run of ``triangles`` (0 for primitives)
     triangles : (k, 3, 3) float64 mesh triangles, object frame
     tri_sphere : (k, 4) float64 each triangle's bounding sphere (centre, radius), object frame
+    pseudo : (k, 7, 3) float64 each triangle's vertex, edge and face pseudonormals (the inside test
+        of a closed mesh)
     local_centre : (m, 3) bounding-sphere centres in the object frame (to re-pose cheaply)
     """
 
@@ -86,11 +115,12 @@ class Obstacles:
     triangles: np.ndarray
     tri_sphere: np.ndarray
     local_centre: np.ndarray
+    pseudo: np.ndarray
 
     def __post_init__(self) -> None:
         _ro(
             self.ids, self.kind, self.world2object, self.params, self.centre, self.bound, self.tri_start,
-            self.tri_count, self.triangles, self.tri_sphere, self.local_centre,
+            self.tri_count, self.triangles, self.tri_sphere, self.local_centre, self.pseudo,
         )  # fmt: skip
 
     # ------------------------------------------------------------------------------ building
@@ -101,17 +131,19 @@ class Obstacles:
 
     @classmethod
     def _build(cls, ids, kinds, object2world, params, meshes) -> Obstacles:
-        """``meshes``: per obstacle a (f, 3, 3) triangle array or None."""
+        """``meshes``: per obstacle None or ``(vertices (v, 3), faces (f, 3))`` in the object frame."""
         m = len(ids)
         kind = np.asarray(kinds, dtype=np.int8).reshape(m)
         P = np.zeros((m, N_PARAMS))
         for j, p in enumerate(params):
             P[j, : len(p)] = p
         T = np.asarray(object2world, dtype=np.float64).reshape(m, 4, 4)
-        counts = np.array([0 if t is None else len(t) for t in meshes], dtype=np.int64).reshape(m)
+        counts = np.array([0 if t is None else len(t[1]) for t in meshes], dtype=np.int64).reshape(m)
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64) if m else np.zeros(0, np.int64)
-        tris = [t for t in meshes if t is not None]
+        tris = [np.asarray(t[0], dtype=np.float64)[np.asarray(t[1])] for t in meshes if t is not None]
         triangles = np.ascontiguousarray(np.concatenate(tris)) if tris else np.zeros((0, 3, 3))
+        pns = [pseudonormals(np.asarray(t[0], dtype=np.float64), np.asarray(t[1])) for t in meshes if t is not None]
+        pseudo = np.ascontiguousarray(np.concatenate(pns)) if pns else np.zeros((0, 7, 3))
         if len(triangles):
             tc = triangles.mean(axis=1)
             tr = np.sqrt(((triangles - tc[:, None, :]) ** 2).sum(axis=2)).max(axis=1)
@@ -122,7 +154,7 @@ class Obstacles:
         bound = np.zeros(m)
         for j in range(m):
             if kind[j] == MESH:
-                t = meshes[j]
+                t = np.asarray(meshes[j][0], dtype=np.float64)
                 lo, hi = t.reshape(-1, 3).min(axis=0), t.reshape(-1, 3).max(axis=0)
                 c = 0.5 * (lo + hi)
                 local_c[j] = c
@@ -144,6 +176,7 @@ class Obstacles:
             triangles=triangles,
             tri_sphere=tri_sphere,
             local_centre=local_c,
+            pseudo=pseudo,
         )
 
     @classmethod
@@ -206,8 +239,7 @@ class Obstacles:
             elif k == CAPSULE:
                 p = [*map(float, pr["p0"]), *map(float, pr["p1"]), float(pr["radius"])]
             else:
-                V = np.asarray(obj.mesh.vertices, dtype=np.float64)
-                tri = np.ascontiguousarray(V[np.asarray(obj.mesh.faces)])
+                tri = (obj.mesh.vertices, obj.mesh.faces)
                 p = [0.0] * 6 + [1.0 if obj.mesh.closed else 0.0]
             sel_ids.append(oid)
             kinds.append(k)
@@ -247,6 +279,7 @@ class Obstacles:
             triangles=np.ascontiguousarray(np.concatenate([p.triangles for p in parts])),
             tri_sphere=np.ascontiguousarray(np.concatenate([p.tri_sphere for p in parts])),
             local_centre=np.concatenate([p.local_centre for p in parts]),
+            pseudo=np.ascontiguousarray(np.concatenate([p.pseudo for p in parts])),
         )
 
     # ------------------------------------------------------------------------------ views
@@ -275,6 +308,7 @@ class Obstacles:
             triangles=self.triangles,
             tri_sphere=self.tri_sphere,
             local_centre=self.local_centre[idx],
+            pseudo=self.pseudo,
         )
 
     def with_poses(self, object2world) -> Obstacles:
@@ -293,6 +327,7 @@ class Obstacles:
             triangles=self.triangles,
             tri_sphere=self.tri_sphere,
             local_centre=self.local_centre,
+            pseudo=self.pseudo,
         )
 
     def __len__(self) -> int:

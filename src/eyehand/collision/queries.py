@@ -54,21 +54,29 @@ def check_cutoff(cutoff) -> float:
     return c
 
 
+def _points(name: str, value) -> np.ndarray:
+    """A float64 array, finite (a fast path for float64 arrays: the planner's inner loop)."""
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+        if value.size == 0 or K.all_finite(value if value.flags.c_contiguous else np.ascontiguousarray(value)):
+            return value
+    return check_finite_array(name, value)
+
+
 def _check_radius(radius, n: int, name: str = "radius") -> np.ndarray:
-    R = check_finite_array(name, radius)
+    R = _points(name, radius)
     if R.ndim == 0:
         R = np.full(n, float(R))
     elif R.shape != (n,):
         raise ValueError(f"{name} must be a scalar or have shape ({n},), got shape {R.shape}")
-    if np.any(R < 0.0):
+    if R.min(initial=0.0) < 0.0:
         raise ValueError(f"{name} must be non-negative, got {show_value(R[R < 0.0][:5].tolist())}")
     return np.ascontiguousarray(R)
 
 
 def check_capsules(p0, p1, radius) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``p0``, ``p1`` as (n, 3) (a single (3,) point is one capsule) and ``radius`` as (n,)."""
-    A = check_finite_array("p0", p0)
-    B = check_finite_array("p1", p1)
+    A = _points("p0", p0)
+    B = _points("p1", p1)
     if A.ndim == 1 and A.shape == (3,):
         A = A[None, :]
     if B.ndim == 1 and B.shape == (3,):
@@ -91,6 +99,7 @@ def _args(obs: Obstacles) -> tuple:
         obs.tri_count,
         obs.triangles,
         obs.tri_sphere,
+        obs.pseudo,
     )
 
 
@@ -116,8 +125,8 @@ def capsule_clearance(p0, p1, radius, obstacles: Obstacles, *, cutoff=np.inf) ->
     obs = check_obstacles(obstacles)
     c = check_cutoff(cutoff)
     out = np.empty(len(A))
-    kind, w2o, params, centre, bound, ts, tc, tris, tsph = _args(obs)
-    K.clearance_kernel(A, B, R, kind, w2o, params, centre, bound, ts, tc, tris, tsph, c, out)
+    kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn = _args(obs)
+    K.clearance_kernel(A, B, R, kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn, c, out)
     return out
 
 
@@ -126,8 +135,8 @@ def capsule_distances(p0, p1, radius, obstacles: Obstacles) -> np.ndarray:
     A, B, R = check_capsules(p0, p1, radius)
     obs = check_obstacles(obstacles)
     out = np.empty((len(A), len(obs)))
-    kind, w2o, params, _, _, ts, tc, tris, tsph = _args(obs)
-    K.all_pairs_kernel(A, B, R, kind, w2o, params, ts, tc, tris, tsph, out)
+    kind, w2o, params, _, _, ts, tc, tris, tsph, pn = _args(obs)
+    K.all_pairs_kernel(A, B, R, kind, w2o, params, ts, tc, tris, tsph, pn, out)
     return out
 
 
@@ -141,8 +150,8 @@ def closest_contacts(p0, p1, radius, obstacles: Obstacles, *, cutoff=np.inf) -> 
     j = np.empty(n, dtype=np.int64)
     t = np.empty(n)
     nrm = np.empty((n, 3))
-    kind, w2o, params, centre, bound, ts, tc, tris, tsph = _args(obs)
-    K.nearest_kernel(A, B, R, kind, w2o, params, centre, bound, ts, tc, tris, tsph, c, sd, j, t, nrm)
+    kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn = _args(obs)
+    K.nearest_kernel(A, B, R, kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn, c, sd, j, t, nrm)
     S = A + t[:, None] * (B - A)  # witness on the axis
     p_cap = S - R[:, None] * nrm
     p_obs = S - (sd + R)[:, None] * nrm
@@ -154,8 +163,8 @@ def closest_contacts(p0, p1, radius, obstacles: Obstacles, *, cutoff=np.inf) -> 
 
 
 def _check_path(P0, P1, R) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]:
-    A = check_finite_array("P0", P0)
-    B = check_finite_array("P1", P1)
+    A = _points("P0", P0)
+    B = _points("P1", P1)
     if A.ndim == 2 and A.shape[1] == 3:
         A = A[None]
     if B.ndim == 2 and B.shape[1] == 3:
@@ -165,13 +174,8 @@ def _check_path(P0, P1, R) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[in
     if B.shape != A.shape:
         raise ValueError(f"P1 must have the shape of P0 {A.shape}, got shape {np.shape(P1)}")
     k, n = A.shape[0], A.shape[1]
-    Rn = _check_radius(R, n, "R")
-    return (
-        np.ascontiguousarray(A.reshape(k * n, 3)),
-        np.ascontiguousarray(B.reshape(k * n, 3)),
-        np.ascontiguousarray(np.tile(Rn, k)),
-        (k, n),
-    )
+    Rn = _check_radius(R, n, "R")  # the kernels cycle through the n radii
+    return np.ascontiguousarray(A.reshape(k * n, 3)), np.ascontiguousarray(B.reshape(k * n, 3)), Rn, (k, n)
 
 
 def path_clearance(P0, P1, R, obstacles: Obstacles, *, cutoff=np.inf) -> np.ndarray:
@@ -181,8 +185,8 @@ def path_clearance(P0, P1, R, obstacles: Obstacles, *, cutoff=np.inf) -> np.ndar
     obs = check_obstacles(obstacles)
     c = check_cutoff(cutoff)
     out = np.empty(len(A))
-    kind, w2o, params, centre, bound, ts, tc, tris, tsph = _args(obs)
-    K.clearance_kernel(A, B, Rk, kind, w2o, params, centre, bound, ts, tc, tris, tsph, c, out)
+    kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn = _args(obs)
+    K.clearance_kernel(A, B, Rk, kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn, c, out)
     return out.reshape(shape)
 
 
@@ -192,6 +196,6 @@ def path_first_collision(P0, P1, R, obstacles: Obstacles, *, margin=0.0) -> int:
     A, B, Rk, (k, n) = _check_path(P0, P1, R)
     obs = check_obstacles(obstacles)
     mg = check_finite_array("margin", margin, ())
-    kind, w2o, params, centre, bound, ts, tc, tris, tsph = _args(obs)
-    i = K.first_below_kernel(A, B, Rk, kind, w2o, params, centre, bound, ts, tc, tris, tsph, float(mg))
+    kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn = _args(obs)
+    i = K.first_below_kernel(A, B, Rk, kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn, float(mg))
     return -1 if i < 0 else int(i) // n
