@@ -77,7 +77,7 @@ def test_via_around_a_box_keeps_the_margin(arm):
     assert r.status == "via", r
     clr = _dense_clearance(m, sh, r.trajectory(1.0), obs, n=2001)
     tau = np.linspace(0.0, 1.0, 2001)
-    middle = (tau >= p.approach_fraction) & (tau <= 1.0 - p.approach_fraction)
+    middle = (tau >= 0.4) & (tau <= 0.6)
     assert clr[middle].min() >= p.clearance_m - 1e-9  # the margin, away from the end postures
     assert clr.min() >= 0.0  # and no penetration anywhere
     r2 = plan_arm_path(m, "right", sh, q0, qg, obs, p)
@@ -121,3 +121,26 @@ def test_bad_input(arm):
         plan_arm_path(m, "right", sh, q0, qg, None)
     with pytest.raises(ValueError, match="via"):
         ViaTrajectory(np.zeros(7), np.ones(7), 1.0, via=np.ones(3))
+
+
+@pytest.mark.xfail(
+    reason="issue 15 open: an arm resting 2 mm above the table still gives no_path at 3 cm", strict=False
+)
+def test_start_resting_on_the_table_with_the_default_margin(arm):
+    """A forearm resting 2 mm above the table top leaves it under the default 3 cm margin (the
+    requirement near the start grows from its own clearance with the distance moved)."""
+    m, sh, q0, qg = arm
+    P0, P1, R = arm_capsules(m, "right", sh, q0)
+    low = float(np.min(np.minimum(P0[:, 2], P1[:, 2]) - R))  # the arm's lowest point (at the elbow)
+    near_y = float(min(P0[1, 1], P1[1, 1])) - 0.05  # the table's near edge, behind the elbow
+    sc = Scene()
+    sc.add_box((1.4, 0.8, 0.04), transform(t=(0.0, near_y + 0.4, low - 0.002 - 0.02)), name="table")
+    obs = Obstacles.from_scene(sc)
+    ends = path_clearance(*arm_capsules(m, "right", sh, np.stack([q0, qg])), obs)
+    assert 0.0 < ends[0].min() < 0.0025 and ends[1].min() >= 0.0
+    p = PlannerParams()
+    r = plan_arm_path(m, "right", sh, q0, qg, obs, p)
+    assert r.ok, r
+    clr = _dense_clearance(m, sh, r.trajectory(1.0), obs, n=2001)
+    assert clr.min() >= 0.0
+    assert clr[900:1100].min() >= p.clearance_m - 1e-9  # the full margin mid-movement

@@ -21,16 +21,18 @@ class PlannerParams:
     clearance_m : float
         Margin kept between the arm's capsules and every obstacle along the path (default 0.03: a
         few centimetres, Rosenbaum et al.'s kind of design-default margin). The start and goal
-        postures may be closer (a hand at the glass on the table): see ``approach_fraction``.
+        postures may be closer (a hand at the glass on the table): see ``approach_slope``.
     step_fraction : float
         Largest displacement of any point of the arm between two checked postures, as a fraction
         of ``clearance_m`` (default 0.5). Samples are checked against ``clearance_m`` plus half
         that step, so the continuous path keeps ``clearance_m`` between them.
-    approach_fraction : float
-        Part of the normalised movement time at each end over which the required clearance ramps
-        from the start's (or goal's) own clearance, if it is smaller, up to the margin (default 0.25).
+    approach_slope : float
+        Near the ends the required clearance of a capsule is its own clearance at the start (or
+        goal), if smaller than the margin, plus ``approach_slope`` times how far its point nearest
+        the obstacles has moved from there (default 0.5): an arm resting on the table must leave
+        it at least that steeply, a hand at the glass arrive so (docs/planning.md#the-requirement).
     max_iterations : int
-        Candidate paths evaluated at most (the straight one included), default 40.
+        Candidate paths evaluated at most (the straight ones included), default 60.
     time_budget_s : float or None
         Wall-clock budget of one plan, s (default None: the iteration budget alone bounds it).
     swivel_angles : tuple of float
@@ -44,8 +46,8 @@ class PlannerParams:
 
     clearance_m: float = 0.03
     step_fraction: float = 0.5
-    approach_fraction: float = 0.25
-    max_iterations: int = 40
+    approach_slope: float = 0.5
+    max_iterations: int = 60
     time_budget_s: float | None = None
     swivel_angles: tuple = DEFAULT_SWIVEL_ANGLES
     clearance_weight: float = 2.0
@@ -58,9 +60,9 @@ class PlannerParams:
         f = check_positive("step_fraction", self.step_fraction)
         if f > 1.0:
             raise ValueError(f"step_fraction must be in (0, 1], got {self.step_fraction!r}")
-        a = check_positive("approach_fraction", self.approach_fraction)
-        if a > 0.5:
-            raise ValueError(f"approach_fraction must be in (0, 0.5], got {self.approach_fraction!r}")
+        a = check_positive("approach_slope", self.approach_slope)
+        if a > 1.0:
+            raise ValueError(f"approach_slope must be in (0, 1], got {self.approach_slope!r}")
         check_int("max_iterations", self.max_iterations, minimum=1, maximum=100_000)
         if self.time_budget_s is not None:
             check_positive("time_budget_s", self.time_budget_s)

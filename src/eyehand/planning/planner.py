@@ -3,10 +3,12 @@
 The goal posture is given. The movement is the direct joint-space minimum-jerk movement from the
 current state to rest at the goal; when it comes closer to an obstacle than the margin, a bounce
 ``via`` (7,) is added: an out-and-back movement that is zero at both ends and peaks at
-mid-movement (:class:`eyehand.motion.ViaTrajectory`). The bounce is found by pushing it out of the
-obstacles (a damped least-norm step on the linearised clearance of the violating samples, the
-gradients by finite differences), then, if that stalls, among seeded random candidates; the
-collision-free candidates found are compared by a cost (bounce size against clearance).
+mid-movement (:class:`eyehand.motion.ViaTrajectory`). Each candidate path is checked by one numba
+kernel (:func:`eyehand.planning.kernel.evaluate_path`). The bounce is found deterministically: from
+the worst sample of a failed candidate the joint-space push ``J^T n`` (analytic point Jacobian,
+contact normal) gives the direction and its linearisation the smallest magnitude that clears that
+sample; when the pushes stall, seeds along the hand's lift ``J^T z`` and a few fixed joint
+directions are tried, smallest bounce first, each pushed on in the same way.
 """
 
 from __future__ import annotations
@@ -17,21 +19,34 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..body import BodyModel
-from ..collision import Obstacles, arm_capsules, path_clearance
-from ..motion import Trajectory, ViaTrajectory, minimum_jerk_progress, quintic_coefficients
+from ..collision import Obstacles, arm_capsule_geometry, arm_capsules, path_clearance
+from ..motion import Trajectory, ViaTrajectory, quintic_coefficients
 from ..motion.via import BUMP_MAX_ACCEL
 from ..types import Side
 from ..validate import check_choice, check_finite_array, check_positive, check_rigid_transform
+from .kernel import bump_value, capsule_levers, evaluate_path, push_directions
 from .params import PlannerParams
-from .sampling import check_times, lever_arms, path_postures
+from .sampling import GRID, lever_arms
 from .swivel import swivel_goals
 
 STATUSES = ("straight", "via", "goal_in_collision", "no_path")
-COARSE = 4  # the first pass checks every COARSE-th sample; a stretch whose ends are clear enough is skipped
-FD_STEP_RAD = 1e-4  # finite-difference step of the clearance gradients
-MAX_GRADIENT_SAMPLES = 12
-MIN_BUMP_WEIGHT = 0.05  # samples so near an end that the bounce barely moves them do not steer the push  # violating samples whose gradients one push step uses
-_CUTOFF_FACTOR = 3.0  # clearance is computed exactly up to this many margins (cheaper beyond)
+CAP_STEPS = 24  # clearance is computed exactly up to the margin plus this many steps (skips beyond)
+MIN_BUMP = 0.05  # a sample this near an end is pushed as if the bounce moved it this much
+OVERSHOOT = 0.5  # a push aims this many steps beyond the requirement at the worst sample
+STALL = 3  # pushes without progress before the next seed
+MAX_ROWS = 6  # linearised constraints kept (the worst checks of the last candidates)
+SEED_MAGNITUDES = (0.25, 0.5, 0.8, 1.2)  # rad, smallest bounce first
+FIXED_DIRECTIONS = np.array(
+    [  # shoulder flexion, abduction, flexion + elbow flexion, the opposites (chain order)
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.7071, 0.0, 0.0, 0.7071, 0.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0],
+    ]
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,96 +129,95 @@ def _moving(v: np.ndarray, a: np.ndarray) -> bool:
     return bool(np.any(v != 0.0) or np.any(a != 0.0))
 
 
-class _Checker:
-    """One planning problem's path evaluations (shared by the search steps)."""
+class _Problem:
+    """One planning problem's geometry and candidate evaluations (numba kernels)."""
 
     def __init__(self, model, side, sh2w, obstacles, params: PlannerParams):
-        self.model, self.side, self.sh2w, self.obs, self.p = model, side, sh2w, obstacles, params
+        self.p = params
         self.c = params.clearance_m
         self.step = params.step_m
-        self.c_s = self.c + 0.5 * self.step  # sample-level requirement: the continuous path keeps c
-        self.cutoff = _CUTOFF_FACTOR * self.c
+        self.half = 0.5 * self.step
+        self.c_s = self.c + self.half  # sample-level requirement: the continuous path keeps c
+        self.cap = self.c_s + CAP_STEPS * self.step
         self.L = _lever_arms(model, side)
-        if len(obstacles):  # obstacles beyond the arm's reach (and the cutoff) never matter
-            reach = float(self.L[0]) + 0.1 + self.cutoff
+        chain, self.frame, self.c0, self.c1, self.R = arm_capsule_geometry(model, side)
+        self.origins, self.axes = chain.origins, chain.axes
+        self.Lc = capsule_levers(chain.origins, self.frame, self.c0, self.c1)
+        self.D = np.empty((3, GRID + 1))
+        self.S = np.ascontiguousarray(sh2w)
+        self.model, self.side = model, side
+        if len(obstacles):  # obstacles beyond the arm's reach (and the cap) never matter
+            reach = float(self.L[0]) + 0.1 + self.cap
             d = np.linalg.norm(obstacles.centre - sh2w[:3, 3], axis=1) - obstacles.bound
             if np.any(d > reach):
                 obstacles = obstacles.subset(np.flatnonzero(d <= reach))
         self.obs = obstacles
+        self.oargs = (
+            obstacles.kind,
+            obstacles.world2object,
+            obstacles.params,
+            obstacles.centre,
+            obstacles.bound,
+            obstacles.tri_start,
+            obstacles.tri_count,
+            obstacles.triangles,
+            obstacles.tri_sphere,
+            obstacles.pseudo,
+        )
+        self.empty = len(obstacles) == 0
         self.n_checks = 0
         self.iterations = 0
-        self.empty = len(obstacles) == 0
+        self.q_worst = np.empty(7)
+        self.push = np.empty(7)
+        self.lift = np.empty(7)
 
-    def clearance(self, Q: np.ndarray) -> np.ndarray:
-        """(k, 3) clearance of postures Q (k, 7)."""
-        self.n_checks += len(Q)
+    def capsules(self, Q: np.ndarray):
+        return arm_capsules(self.model, self.side, self.S, Q)
+
+    def clearance(self, P0, P1) -> np.ndarray:
+        """(k, 3) clearance of the capsules P0, P1 (k, 3, 3)."""
+        self.n_checks += len(P0)
         if self.empty:
-            return np.full((len(Q), 3), np.inf)
-        P0, P1, R = arm_capsules(self.model, self.side, self.sh2w, Q)
-        return path_clearance(P0, P1, R, self.obs, cutoff=self.cutoff)
+            return np.full((len(P0), 3), np.inf)
+        return path_clearance(P0, P1, self.R, self.obs)
 
-    def requirement(self, taus: np.ndarray, a: np.ndarray, g: np.ndarray) -> np.ndarray:
-        """(k, 3) sample-level clearance required at ``taus``: ``c_s`` in the middle; over the
-        approach fraction at each end it rises smoothly (minimum-jerk progress) from the smaller of
-        half a step and the end posture's own clearance (``a`` at the start, ``g`` at the goal)."""
-        fa = self.p.approach_fraction
-        half = 0.5 * self.step
-        s_a = minimum_jerk_progress(np.minimum(1.0, taus / fa))[0][:, None]
-        s_g = minimum_jerk_progress(np.minimum(1.0, (1.0 - taus) / fa))[0][:, None]
-        ra = np.maximum(self.c_s * s_a, np.minimum(a, half)[None, :])
-        rg = np.maximum(self.c_s * s_g, np.minimum(g, half)[None, :])
-        return np.minimum(np.minimum(ra, rg), self.c_s)
+    def base(self, own: np.ndarray) -> np.ndarray:
+        """(3,) sample-level requirement at an end posture of clearance ``own`` (3,)."""
+        return np.maximum(np.minimum(own, self.half), np.minimum(own, self.c_s) - self.half)
 
-    def evaluate(self, b: np.ndarray, via: np.ndarray, a: np.ndarray, g: np.ndarray, *, full: bool):
-        """Check one candidate. Returns ``(ok, min_clearance, taus, Q, slack)`` with ``slack`` (k, 3)
-        the clearance minus the requirement at the evaluated samples (``taus``, ``Q``); ``ok``: no
-        violation anywhere along the path. The end postures are not re-checked (the caller did).
-        With ``full=False`` a violation among the coarse samples returns at once."""
+    def evaluate(self, b, via, ends) -> tuple[float, int, float, float]:
+        """``(worst slack, its capsule, min clearance, tau of the worst check)`` of one candidate."""
         self.iterations += 1
-        taus = check_times(b, via, self.L, self.step, BUMP_MAX_ACCEL)
-        n = len(taus)
-        Q = np.empty((n, 7))
-        path_postures(b, via, taus, Q)
-        coarse = np.arange(1, n - 1)[::COARSE]
-        if n > 2 and coarse[-1] != n - 2:
-            coarse = np.append(coarse, n - 2)
-        clr = np.full((n, 3), np.inf)
-        clr[0], clr[-1] = a, g
-        evaluated = np.zeros(n, bool)
-        if len(coarse):
-            clr[coarse] = self.clearance(Q[coarse])
-            evaluated[coarse] = True
-        slack = clr - self.requirement(taus, a, g)
-        if not full and len(coarse) and np.any(slack[coarse] < 0.0):
-            return False, float(np.min(clr[coarse])), taus[coarse], Q[coarse], slack[coarse]
-        # a stretch between two evaluated samples (m steps of at most `step`) needs no more checks
-        # when both ends keep m * step / 2 beyond the margin; the others get all their samples checked
-        ev = np.concatenate([[0], coarse, [n - 1]])
-        margin = np.min(clr[ev], axis=1) - self.c
-        todo = [
-            np.arange(lo + 1, hi)
-            for (lo, hi, m_lo, m_hi) in zip(ev[:-1], ev[1:], margin[:-1], margin[1:])
-            if hi - lo > 1 and min(m_lo, m_hi) < 0.5 * (hi - lo) * self.step
-        ]
-        if todo:
-            t_idx = np.concatenate(todo)
-            clr[t_idx] = self.clearance(Q[t_idx])
-            evaluated[t_idx] = True
-            slack[t_idx] = clr[t_idx] - self.requirement(taus[t_idx], a, g)
-        sel = np.flatnonzero(evaluated)
-        if len(sel) == 0:
-            return True, float(min(np.min(a), np.min(g))), taus[:0], Q[:0], slack[:0]
-        sl = slack[sel]
-        return bool(np.all(sl >= 0.0)), float(np.min(clr[sel])), taus[sel], Q[sel], sl
+        if self.empty:
+            return np.inf, -1, np.inf, 0.5
+        clr_a, clr_g, base_a, base_g, PA0, PA1, PG0, PG1 = ends
+        worst, t, i, mc, n = evaluate_path(
+            b, via, self.Lc, BUMP_MAX_ACCEL, self.origins, self.axes, self.S, self.frame, self.c0, self.c1, self.R,
+            *self.oargs, self.c_s, self.step, self.p.approach_slope, clr_a, clr_g, base_a, base_g, PA0, PA1, PG0,
+            PG1, self.cap, self.D, self.q_worst,
+        )  # fmt: skip
+        self.n_checks += n
+        return float(worst), int(i), float(mc), float(t)
 
-    def gradients(self, Q: np.ndarray) -> np.ndarray:
-        """(k, 3, 7) d clearance / d q at postures Q (k, 7), by forward differences."""
-        k = len(Q)
-        Qp = np.repeat(Q, 8, axis=0).reshape(k, 8, 7)
-        for j in range(7):
-            Qp[:, j + 1, j] += FD_STEP_RAD
-        C = self.clearance(Qp.reshape(-1, 7)).reshape(k, 8, 3)
-        return np.transpose((C[:, 1:, :] - C[:, :1, :]) / FD_STEP_RAD, (0, 2, 1))
+    def directions(self, capsule: int) -> float:
+        """Push and lift directions at ``q_worst`` (into ``push``, ``lift``); returns the push gain."""
+        return float(
+            push_directions(
+                self.q_worst,
+                self.origins,
+                self.axes,
+                self.S,
+                self.frame,
+                self.c0,
+                self.c1,
+                self.R,
+                *self.oargs,
+                self.c_s,
+                capsule,
+                self.push,
+                self.lift,
+            )  # fmt: skip
+        )
 
 
 _LEVERS: dict = {}
@@ -220,6 +234,9 @@ def _lever_arms(model: BodyModel, side: Side) -> np.ndarray:
         L = (model, lever_arms(chain.upper_arm_length, chain.forearm_length, P0[0], P1[0], joints))
         _LEVERS[key] = L
     return L[1]
+
+
+REQUESTED_SHARE = 0.5  # part of the candidate budget the requested goal's bounce may use
 
 
 def _cost(via: np.ndarray, min_clearance: float, p: PlannerParams) -> float:
@@ -258,8 +275,7 @@ def plan_arm_path(
     duration : float, optional
         Movement time, s; required when the start moves (the path's shape depends on it then).
     rng : numpy.random.Generator, optional
-        Source of the fallback candidates (default ``np.random.default_rng(0)``): the plan is a
-        deterministic function of its inputs and the generator's state.
+        Accepted for compatibility and unused: the search is deterministic.
 
     Returns
     -------
@@ -289,7 +305,7 @@ def plan_arm_path(
     if np.any(qg_req < lo - 1e-9) or np.any(qg_req > hi + 1e-9):
         raise ValueError(f"q_goal must be inside the arm's joint limits, got {qg_req!r}")
     deadline = None if p.time_budget_s is None else t_begin + p.time_budget_s
-    ck = _Checker(model, side, sh2w, obstacles, p)
+    pb = _Problem(model, side, sh2w, obstacles, p)
     Tn = 1.0 if T is None else T
 
     def result(status, goal, via, swivel, mc):
@@ -301,132 +317,178 @@ def plan_arm_path(
             via=via,
             swivel=float(swivel),
             min_clearance_m=float(mc),
-            n_checks=ck.n_checks,
-            iterations=ck.iterations,
+            n_checks=pb.n_checks,
+            iterations=pb.iterations,
             velocity=v0,
             acceleration=a0,
             duration=T,
             elapsed_s=time.perf_counter() - t_begin,
         )
 
-    # the start and goal postures
-    ends = ck.clearance(np.stack([q0, qg_req]))
+    def out_of_budget() -> bool:
+        return pb.iterations >= p.max_iterations or (deadline is not None and time.perf_counter() > deadline)
+
+    # the start and the requested goal postures
+    P0, P1, _ = pb.capsules(np.stack([q0, qg_req]))
+    ends = pb.clearance(P0, P1)
     a = ends[0]
-    goals = []  # (goal, swivel angle, its clearance)
+    base_a = pb.base(a)
+    goals = []  # (goal, swivel angle, end data for the kernel)
     if np.all(ends[1] >= 0.0):
-        goals.append((qg_req, 0.0, ends[1]))
-    if not goals or True:
-        angles = np.asarray(p.swivel_angles)
-        if len(angles):
-            S = swivel_goals(model, side, qg_req, angles)
-            # swivel_goals drops infeasible angles: recover which angle each row is
-            kept = _kept_angles(model, side, qg_req, angles, S)
-            if len(S):
-                CS = ck.clearance(S)
-                for qs, ang, cs in zip(S, kept, CS):
-                    if np.all(cs >= 0.0):
-                        goals.append((qs, ang, cs))
+        goals.append((qg_req, 0.0, (a, ends[1], base_a, pb.base(ends[1]), P0[0], P1[0], P0[1], P1[1]), ends[1]))
+    best_fail = [-np.inf, qg_req, np.inf]  # (worst slack, goal, min clearance) of the best failure
+
+    def straight(goal):
+        qg, ang, e, g = goal
+        b = quintic_coefficients(q0, v0, a0, qg, Tn)
+        ev = pb.evaluate(b, np.zeros(7), e)
+        worst, mc = ev[0], min(ev[2], float(np.min(a)), float(np.min(g)))
+        if worst >= 0.0:
+            return (b, ev), result("straight", qg, None, ang, mc)
+        if worst > best_fail[0]:
+            best_fail[:] = [worst, qg, mc]
+        return (b, ev), None
+
+    # 1. the straight movement to the requested goal, then its bounce
+    coeffs = []
+    if goals:
+        be, r = straight(goals[0])
+        if r is not None:
+            return r
+        coeffs.append(be)
+        share = max(2, int(p.max_iterations * REQUESTED_SHARE))
+        r = _bounce(pb, p, q0, goals[0], be[0], a, share, out_of_budget, best_fail, result, lo, hi, be[1])
+        if r is not None:
+            return r
+    # 2. the swivelled goals: straight movements, then bounces
+    angles = np.asarray(p.swivel_angles)
+    if len(angles) and not out_of_budget():
+        S_ = swivel_goals(model, side, qg_req, angles)
+        kept = _kept_angles(model, side, qg_req, angles, S_)
+        if len(S_):
+            Q0, Q1, _ = pb.capsules(S_)
+            CS = pb.clearance(Q0, Q1)
+            for qs, ang, cs, s0, s1 in zip(S_, kept, CS, Q0, Q1):
+                if np.all(cs >= 0.0):
+                    goals.append((qs, ang, (a, cs, base_a, pb.base(cs), P0[0], P1[0], s0, s1), cs))
     if not goals:
         return result("goal_in_collision", qg_req, None, 0.0, float(np.min(ends[1])))
-
-    def out_of_budget() -> bool:
-        return ck.iterations >= p.max_iterations or (deadline is not None and time.perf_counter() > deadline)
-
-    best_fail = (-np.inf, goals[0][0])
-    # 1. the straight movement to each goal (the requested one first)
-    coeffs = []
-    for qg, ang, g in goals:
-        b = quintic_coefficients(q0, v0, a0, qg, Tn)
-        coeffs.append(b)
-        ok, mc, *_ = ck.evaluate(b, np.zeros(7), a, g, full=True)
-        if ok:
-            return result("straight", qg, None, ang, mc)
-        if mc > best_fail[0]:
-            best_fail = (mc, qg)
-        if out_of_budget():
-            return result("no_path", best_fail[1], None, 0.0, best_fail[0])
-    gen = np.random.default_rng(0) if rng is None else rng
-    # 2. the bounce, per goal: pushed out of the obstacles, then seeded candidates
-    n_goals = len(goals)
-    for gi, ((qg, ang, g), b) in enumerate(zip(goals, coeffs)):
-        share = ck.iterations + max(2, (p.max_iterations - ck.iterations) // (n_goals - gi))
-        via_lo = lo - np.minimum(q0, qg)
-        via_hi = hi - np.maximum(q0, qg)
-        found = []
-        via = np.zeros(7)
-        stalled = 0
-        while not out_of_budget() and ck.iterations < share:
-            ok, mc, taus, Q, slack = ck.evaluate(b, via, a, g, full=False)
-            if ok:
-                found.append((via.copy(), mc))
-                break
-            if mc > best_fail[0]:
-                best_fail = (mc, qg)
-            step = _push_step(ck, taus, Q, slack, p)
-            if step is None:
-                stalled += 1
-                break
-            via = np.clip(via + step, via_lo, via_hi)
-        # seeded candidates around what the push reached (or around zero)
-        scale = max(0.3, float(np.linalg.norm(via)))
-        while not found and not out_of_budget() and ck.iterations < share:
-            d = gen.standard_normal(7)
-            d *= gen.uniform(0.5, 1.5) * scale / max(float(np.linalg.norm(d)), 1e-12)
-            cand = np.clip(via + d, via_lo, via_hi)
-            ok, mc, *_ = ck.evaluate(b, cand, a, g, full=False)
-            if ok:
-                found.append((cand, mc))
-            scale *= 1.05
-        if found:
-            # compare a smaller and a larger bounce by the cost
-            v1, m1 = found[0]
-            for f in (0.75, 1.3):
-                if out_of_budget():
-                    break
-                cand = np.clip(f * v1, via_lo, via_hi)
-                ok, mc, *_ = ck.evaluate(b, cand, a, g, full=False)
-                if ok:
-                    found.append((cand, mc))
-            best = min(found, key=lambda vm: _cost(vm[0], vm[1], p))
-            return result("via", qg, best[0], ang, best[1])
+    first = 1 if coeffs else 0
+    for goal in goals[first:]:
         if out_of_budget():
             break
-    return result("no_path", best_fail[1], None, 0.0, best_fail[0])
+        be, r = straight(goal)
+        if r is not None:
+            return r
+        coeffs.append(be)
+    n_sw = len(goals) - first
+    for gi, (goal, be) in enumerate(zip(goals[first:], coeffs[first:])):
+        if out_of_budget():
+            break
+        share = max(2, (p.max_iterations - pb.iterations) // (n_sw - gi))
+        pb.evaluate(be[0], np.zeros(7), goal[2])  # its worst posture again (q_worst)
+        pb.iterations -= 1
+        r = _bounce(pb, p, q0, goal, be[0], a, share, out_of_budget, best_fail, result, lo, hi, be[1])
+        if r is not None:
+            return r
+    return result("no_path", best_fail[1], None, 0.0, best_fail[2])
 
 
-def _push_step(ck: _Checker, taus, Q, slack, p: PlannerParams) -> np.ndarray | None:
-    """A damped least-norm change of the bounce that lifts the violating samples above the requirement."""
-    from ..motion.via import bump
+def _least_norm(rows, via, max_step) -> np.ndarray | None:
+    """The smallest bounce meeting the linearised constraints ``a . v >= c`` of ``rows`` (active set
+    on the violated rows, least-norm), moved at most ``max_step`` from ``via``; None if degenerate."""
+    A = np.array([r[0] for r in rows])
+    c = np.array([r[1] for r in rows])
+    v = via.copy()
+    active = np.zeros(len(c), bool)
+    for _ in range(len(c)):
+        viol = A @ v < c - 1e-9
+        if not np.any(viol & ~active):
+            break
+        active |= viol
+        Aa = A[active]
+        M = Aa @ Aa.T + 1e-9 * np.eye(len(Aa))
+        v = Aa.T @ np.linalg.solve(M, c[active])
+    d = v - via
+    n = float(np.linalg.norm(d))
+    if n < 1e-9:
+        return None
+    if n > max_step:
+        d *= max_step / n
+    return via + d
 
-    viol = np.min(slack, axis=1) < 0.0
-    idx = np.flatnonzero(viol)
-    if len(idx) == 0:
-        return None
-    if len(idx) > MAX_GRADIENT_SAMPLES:
-        order = np.argsort(np.min(slack[idx], axis=1))
-        idx = np.sort(idx[order[:MAX_GRADIENT_SAMPLES]])
-    G = ck.gradients(Q[idx])  # (k, 3, 7)
-    w = bump(taus[idx])[0]  # how much of the bounce each sample gets
-    rows, rhs = [], []
-    for r, k in enumerate(idx):
-        if w[r] < MIN_BUMP_WEIGHT:
-            continue
-        for i in range(3):
-            if slack[k, i] < 0.0:
-                rows.append(w[r] * G[r, i])
-                rhs.append(-slack[k, i] + ck.step)  # overshoot a little
-    if not rows:
-        return None
-    J = np.array(rows)
-    e = np.array(rhs)
-    if not np.any(np.abs(J) > 1e-9):
-        return None
-    lam = 1e-3
-    step = J.T @ np.linalg.solve(J @ J.T + lam * np.eye(len(e)), e)
-    n = float(np.linalg.norm(step))
-    if n > p.max_step_rad:
-        step *= p.max_step_rad / n
-    return step
+
+def _bounce(pb: _Problem, p: PlannerParams, q0, goal, b, a, share, out_of_budget, best_fail, result, lo, hi, first):
+    """The bounce search for one goal within ``share`` more candidates, from the straight
+    candidate's evaluation ``first`` (``pb.q_worst`` still holds its worst posture); an ArmPath or None."""
+    qg, ang, e, g = goal
+    limit = pb.iterations + share
+    via_lo = lo - np.minimum(q0, qg)
+    via_hi = hi - np.maximum(q0, qg)
+    end_mc = min(float(np.min(a)), float(np.min(g)))
+    zero = np.zeros(7)
+
+    def run(via):
+        worst, i, mc, tau = pb.evaluate(b, via, e)
+        mc = min(mc, end_mc)
+        if worst < 0.0 and worst > best_fail[0]:
+            best_fail[:] = [worst, qg, mc]
+        return worst, i, mc, tau
+
+    def accept(via, mc):
+        found = [(via, mc)]
+        for f in (0.75, 1.3):  # a smaller and a larger bounce, compared by the cost
+            if out_of_budget():
+                break
+            cand = np.clip(f * via, via_lo, via_hi)
+            w, _, m, _ = run(cand)
+            if w >= 0.0:
+                found.append((cand, m))
+        best = min(found, key=lambda vm: _cost(vm[0], vm[1], p))
+        return result("via", qg, best[0], ang, best[1])
+
+    worst, cap_i, mc, tau = first
+    via = zero
+    rows: list = []  # linearised constraints: (w g (7,), need at via = 0)
+    seeds = None
+    best_w = worst
+    stalled = 0
+    while not out_of_budget() and pb.iterations < limit:
+        # the worst check of the current candidate: its push direction and linear gain
+        gain = pb.directions(cap_i)
+        g = pb.push.copy()
+        gn = float(np.linalg.norm(g))
+        if seeds is None:  # the seeds: along the first push, the hand's lift and fixed directions
+            dirs = [d / np.linalg.norm(d) for d in (g, pb.lift.copy()) if np.linalg.norm(d) > 1e-9]
+            dirs += list(FIXED_DIRECTIONS)
+            seeds = [m * d for m in SEED_MAGNITUDES for d in dirs]
+            seeds.reverse()  # popped from the end: smallest first
+        new_via = None
+        if gn > 1e-12 and gain > 1e-12 and stalled < STALL:
+            w = max(bump_value(tau), MIN_BUMP)
+            u = g * (np.sqrt(gain) / gn)  # the worst capsule's clearance gradient, along the push
+            # clearance(via') ~ clearance(via) + w u . (via' - via) >= requirement + overshoot
+            rows.append((w * u, -worst + OVERSHOOT * pb.step + w * float(u @ via)))
+            if len(rows) > MAX_ROWS:
+                rows.pop(0)
+            new_via = _least_norm(rows, via, p.max_step_rad)
+        if new_via is None:
+            if not seeds:
+                return None
+            new_via = seeds.pop()
+            rows = []
+            stalled = 0
+            best_w = -np.inf
+        via = np.clip(new_via, via_lo, via_hi)
+        worst, cap_i, mc, tau = run(via)
+        if worst >= 0.0:
+            return accept(via, mc)
+        if worst > best_w + 1e-4:
+            best_w = worst
+            stalled = 0
+        else:
+            stalled += 1
+    return None
 
 
 def _kept_angles(model, side, q, angles, S) -> list[float]:
