@@ -106,6 +106,10 @@ def load(path):
 def _depth(points, R, t, piece: Piece) -> float:
     """Deepest of ``points`` (world) inside ``piece`` placed at (R, t); <= 0 when none is inside."""
     local = (points - t) @ R  # R^T (p - t)
+    lo, hi = piece.vertices.min(axis=0), piece.vertices.max(axis=0)
+    local = local[np.all((local > lo) & (local < hi), axis=1)]  # only these can be inside the hull
+    if len(local) == 0:
+        return 0.0
     inside = piece.offsets[None, :] - local @ piece.normals.T
     return float(inside.min(axis=1).max())
 
@@ -126,6 +130,7 @@ def worst_penetrations(path, body_prefixes, every=2, exclude=()):
     excl = {frozenset(p) for p in exclude}
     n_t = len(next(iter(tracks.values())).times)
     worst: dict[tuple, tuple] = {}
+    cache: dict[str, tuple] = {}  # node -> (R, t, its pieces in the world): static nodes are placed once
     for k in range(0, n_t, every):
         world = {}
         for name in names:
@@ -133,9 +138,16 @@ def worst_penetrations(path, body_prefixes, every=2, exclude=()):
             R, t = tr.rotation[k], tr.translation[k]
             if t[2] < -100.0:  # parked: absent at this sample
                 continue
+            hit = cache.get(name)
+            if hit is not None and np.array_equal(hit[0], R) and np.array_equal(hit[1], t):
+                world[name] = hit[2]
+                continue
+            placed = []
             for p in pieces[name]:
                 W = p.vertices @ R.T + t
-                world.setdefault(name, []).append((p, R, t, W, W.min(axis=0), W.max(axis=0)))
+                placed.append((p, R, t, W, W.min(axis=0), W.max(axis=0)))
+            world[name] = placed
+            cache[name] = (R, t, placed)
         for i, a in enumerate(names):
             if a not in owner or a not in world:
                 continue

@@ -10,6 +10,7 @@ from ..validate import check_finite_array
 from .model import BodyModel
 
 POSTURES = ("standing", "seated")
+EDGE_SETBACK_M = 0.02  # a resting wrist this far short of the table's edge (hands on, forearms off)
 SUPPORT_GAP_M = 0.002  # resting segments lie this far above their support (no contact jitter in checks)
 
 
@@ -68,6 +69,7 @@ def seated_posture(
     seat_top: float | None = None,
     table_top: float | None = None,
     shoulder_rotation: tuple[float, float] = (0.0, 0.0),
+    table_edge: float | None = None,
 ):
     """A seated posture fitted to a chair and a table: ``(q, root_z)``.
 
@@ -76,7 +78,10 @@ def seated_posture(
     (``root_z = seat_top + pelvis_drop + SUPPORT_GAP_M``); the knees bend so the feet reach the floor
     (more than 90 degrees under a low seat; a high stool leaves them hanging at 90).
 
-    ``table_top`` (m above the floor, or None) is the top of a table in front: the forearms lie on
+    ``table_top`` (m above the floor, or None) is the top of a table in front. With ``table_edge``
+    (m, how far in front of the shoulders its near edge is) the hands rest on the table just past
+    the edge, flat, the forearms sloping down to elbows that hang by the trunk (the usual way to
+    sit at a table). Without it, or where that does not fit, the forearms lie on
     it, horizontal, their underside ``SUPPORT_GAP_M`` above the top (the upper arms tilt forward
     until the elbows come up to it; on a table lower than the hanging elbows, the forearms slope
     down onto it). Without a table, or with one above what the elbows can reach, the forearms rest
@@ -104,7 +109,12 @@ def seated_posture(
     shoulder_z = root_z + d["shoulder_height"] - d["hip_height"]
     Lu, Lf = d["upper_arm"], d["forearm"]
     arm = None
-    if table_top is not None:
+    pitch = 0.0  # wrist deviation that lays the hand flat when the forearm slopes
+    if table_top is not None and table_edge is not None:
+        edge = _hands_on_edge(model, shoulder_z, float(table_top), float(table_edge))
+        if edge is not None:
+            arm, pitch = edge[:2], edge[2]
+    if arm is None and table_top is not None:
         table_top = float(check_finite_array("table_top", table_top, ()))
         z_fore = table_top + r_fore + SUPPORT_GAP_M  # the forearm's axis height
         drop_elbow = shoulder_z - z_fore
@@ -128,7 +138,41 @@ def seated_posture(
         q[model.index("shoulder_flexion" + s)] = arm[0]
         a = arm[0]
         # a horizontal forearm after the rotation r about the tilted upper arm (the on-table case)
-        e = arm[1] if a == 0.0 else float(np.arctan2(np.cos(a), np.cos(rot) * np.sin(a)))
-        q[model.index("shoulder_rotation" + s)] = rot if a != 0.0 else 0.0
+        flat = a != 0.0 and pitch == 0.0  # a forearm lying on the top (not the hands-on-edge posture)
+        e = float(np.arctan2(np.cos(a), np.cos(rot) * np.sin(a))) if flat else arm[1]
+        q[model.index("shoulder_rotation" + s)] = rot if flat else 0.0
         q[model.index("elbow_flexion" + s)] = e
+        q[model.index("wrist_deviation" + s)] = pitch
     return model.clamp(q), float(root_z)
+
+
+def _hands_on_edge(model: BodyModel, shoulder_z: float, top: float, edge: float):
+    """Shoulder flexion, elbow flexion and wrist deviation (rad) that put the wrists just past a
+    table's near edge (``edge`` m in front of the shoulders, ``top`` m high) with the hands flat on
+    the top and the forearms clear of the edge; None if the arm cannot (an edge too far or too high)."""
+    d = model.dims
+    Lu, Lf = d["upper_arm"], d["forearm"]
+    r_f, r_h = _capsule_radius(model, "forearm_r"), _capsule_radius(model, "hand_r")
+    y_w = edge - EDGE_SETBACK_M  # the wrist just short of the edge: the hand lies on the table, the forearm clear
+    for lift in np.arange(0.0, 0.06, 0.004):
+        z_w = top + r_h + SUPPORT_GAP_M + lift
+        dy, dz = y_w, z_w - shoulder_z  # wrist from the shoulder, sagittal plane
+        L = float(np.hypot(dy, dz))
+        if L >= Lu + Lf or L <= abs(Lu - Lf):
+            return None
+        # two-link planar IK, elbow down and back: angles from the downward vertical
+        c_e = (L * L - Lu * Lu - Lf * Lf) / (2.0 * Lu * Lf)
+        inner = float(np.arccos(np.clip(c_e, -1.0, 1.0)))  # elbow flexion
+        to_w = float(np.arctan2(dy, -dz))  # direction of the wrist from straight down
+        a = to_w - float(np.arctan2(Lf * np.sin(inner), Lu + Lf * np.cos(inner)))
+        ey, ez = Lu * np.sin(a), shoulder_z - Lu * np.cos(a)
+        # the forearm's clearance over the edge corner
+        wy, wz = ey + Lf * np.sin(a + inner), ez - Lf * np.cos(a + inner)
+        t = np.clip(((edge - ey) * (wy - ey) + (top - ez) * (wz - ez)) / (Lf * Lf), 0.0, 1.0)
+        gap = float(np.hypot(ey + t * (wy - ey) - edge, ez + t * (wz - ez) - top)) - r_f
+        above = ez + t * (wz - ez) > top
+        if a < -0.2 or not above or gap < SUPPORT_GAP_M:
+            continue
+        slope = a + inner - np.pi / 2.0  # forearm rise above the horizontal
+        return float(a), float(inner), float(-slope)
+    return None

@@ -14,7 +14,7 @@ plan: it plans from its percepts and memory; the world's referee scores.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import TYPE_CHECKING, Any, cast
 
@@ -61,12 +61,13 @@ from ..body import (
     posture,
     shoulder2world,
 )
-from ..collision import arm_capsules, capsule_clearance, capsule_distances
+from ..collision import arm_capsules, capsule_clearance, capsule_distances, path_clearance
 from ..hearing import AuditoryObservation, HearingParams
 from ..memory.base import MemoryModel
 from ..motion import grip
 from ..motion.gait import WalkPlan, cadence, plan_walk, walk_pose
 from ..motion.noise import signal_dependent
+from ..planning import swivel_goals
 from ..transforms import apply, invert, look_rotation, transform
 from ..types import PostureName, Side
 from ..validate import check_choice, check_finite_array, check_positive, check_world_point
@@ -75,6 +76,16 @@ from .motor import Motor
 from .supports import fit_seated
 
 CONTACT_TOLERANCE_M = 0.001  # an arm stops when it would go further than this into anything
+GOAL_LIFT_STEP_M, GOAL_LIFT_STEPS = 0.015, 8  # a goal posture in a known obstacle: aim up to 12 cm higher
+WRIST_GRID = np.array(  # (flexion, deviation) changes tried on an open-loop posture, smallest first
+    sorted(
+        ((f, d) for f in np.radians(np.arange(-60.0, 61.0, 10.0)) for d in np.radians([0.0, -15.0, 15.0])),
+        key=lambda fd: abs(fd[0]) + abs(fd[1]),
+    )
+)
+LEAN_LIFT = np.array([0.0, 0.0, 0.03])  # a resting palm is lifted this much off the table for a lean
+NOISE_SCALES = np.array([1.0, 0.75, 0.5, 0.25, 0.0])  # a noisy command that collides is scaled down
+GOAL_SWIVELS_RAD = tuple(np.radians([20.0, -20.0, 40.0, -40.0, 60.0, -60.0, 80.0, -80.0]))
 ARM_SEGMENTS = ("upper_arm", "forearm", "hand")  # the order of eyehand.collision.arm_capsules
 
 if TYPE_CHECKING:
@@ -868,6 +879,7 @@ class Agent:
         elif isinstance(c, Lean):
             motor.lean(t, c.lateral, st.q)
             st.stooping = False
+            self._keep_arms_clear_of_lean(t)
         elif isinstance(c, Finish):
             r = c.request
             r.final_error = self.world.referee.grasp_error(self, r)
@@ -919,6 +931,47 @@ class Agent:
             motor.goal_status = "blocked"
         return status
 
+    def _solve_clear(self, aim: np.ndarray, F: np.ndarray, side: Side, model: str, corrector, target_id: int):
+        """The goal posture for ``aim`` that keeps the arm out of what the agent knows (posture-based
+        planning's constraint on the goal, Rosenbaum et al. 2001). The sensorimotor model's posture
+        first; if it would put the arm into something (the table under a low glass: the straight
+        hand points down at it, or the open-loop memory posture drops the forearm), the same hand
+        with the elbow swivelled out, then a level hand (visual reaches), then an aim up to
+        ``GOAL_LIFT_STEPS`` steps higher. The first clear candidate wins. Returns (solution, aim)."""
+        motor = self.state.motor
+        res = motor.solve(aim, F, side, model, corrector)
+        if res.q is None:
+            return res, aim
+        sh2w = shoulder2world(self.model, F, side)
+        obs = self.world.geometry.near(
+            sh2w[:3, 3], self.name, known_ids=set(self.memory.known_ids()), exclude_ids=self._held_ids() + (target_id,)
+        )
+        if len(obs) == 0:
+            return res, aim
+
+        chain = motor.chain(side)
+
+        def first_clear(r):
+            Q = np.vstack([r.q[None], swivel_goals(self.model, side, r.q, GOAL_SWIVELS_RAD)])
+            if corrector is None:  # the open-loop memory posture: the wrist may bend the hand up off the table
+                W = np.repeat(r.q[None], len(WRIST_GRID), axis=0)
+                W[:, 5:] = np.clip(W[:, 5:] + WRIST_GRID, chain.lower[5:], chain.upper[5:])
+                Q = np.vstack([Q, W])
+            P0, P1, R = arm_capsules(self.model, side, sh2w, Q)
+            ok = np.flatnonzero(path_clearance(P0, P1, R, obs).min(axis=1) >= 0.0)
+            return None if len(ok) == 0 else Q[int(ok[0])]
+
+        for k in range(GOAL_LIFT_STEPS + 1):
+            a = aim + np.array([0.0, 0.0, k * GOAL_LIFT_STEP_M])
+            for level in (False, True) if corrector is not None else (False,):
+                r = res if (k == 0 and not level) else motor.solve(a, F, side, model, corrector, level_hand=level)
+                if r.q is None:
+                    continue
+                q = first_clear(r)
+                if q is not None:
+                    return replace(r, q=q), a
+        return res, aim
+
     def _guard_arms(self, t_prev: float, t_next: float) -> None:
         """Stop a moving arm at its first contact with anything (the truth, seen or not): the
         posture where it touches, found by bisection on the trajectory between the ticks."""
@@ -957,7 +1010,9 @@ class Agent:
             motor.stop_arm(lo, side, q_lo)
             st.q[chain.joint_indices] = q_lo
             P0, P1, R = arm_capsules(self.model, side, sh2w, q7)
-            D = capsule_distances(P0.reshape(-1, 3), P1.reshape(-1, 3), R, obs)  # (3 segments, m obstacles) at the touching posture
+            D = capsule_distances(
+                P0.reshape(-1, 3), P1.reshape(-1, 3), R, obs
+            )  # (3 segments, m obstacles) at the touching posture
             k, j = np.unravel_index(int(np.argmin(D)), D.shape)
             seg = ARM_SEGMENTS[int(k)] + ("_r" if side == "right" else "_l")
             oid = int(obs.ids[int(j)])
@@ -969,7 +1024,7 @@ class Agent:
 
     def _held_ids(self) -> tuple[int, ...]:
         """The objects this agent's hands hold (they move with the hands: not obstacles to them)."""
-        return tuple(oid for (name, _side), oid in self.world.holds.items() if name == self.name)
+        return tuple(oid for oid, h in self.world.holds.items() if h.agent == self.name)
 
     # ------------------------------------------------------------------ grasping (docs/grasping.md)
     def _start_grip(self, side: Side, t: float) -> None:
@@ -1035,6 +1090,45 @@ class Agent:
         w2h = invert(self.hand_frame_in_world(c.side))
         up = np.array([0.0, 0.0, 0.5 * h])
         st.held_points[c.side] = (apply(w2h, centre - up), apply(w2h, centre + up))
+
+    def _keep_arms_clear_of_lean(self, t: float) -> None:
+        """The trunk is about to lean: an arm whose planned (or resting) posture would be carried
+        into something the agent knows (the table under a resting hand, the glass under a reaching
+        one) is re-planned so that its palm goes where it was going in the world (a resting palm a
+        little higher), solved for the leaned trunk."""
+        st, motor = self.state, self.state.motor
+        assert motor.spine is not None
+        q = st.q.copy()
+        q[motor.spine_idx] = motor.spine.goal
+        F_end = forward_kinematics(self.model, q, st.root2world)
+        r = st.reach.request
+        for side in ("right", "left"):
+            side = cast(Side, side)
+            chain = motor.chain(side)
+            traj = motor.arms.get(side)
+            q7 = traj.goal if traj is not None else st.q_rest[chain.joint_indices]
+            sh_end = shoulder2world(self.model, F_end, side)
+            obs = self.world.geometry.near(
+                sh_end[:3, 3], self.name, known_ids=set(self.memory.known_ids()), exclude_ids=self._held_ids()
+            )
+            if len(obs) == 0:
+                continue
+            P0, P1, R = arm_capsules(self.model, side, sh_end, q7)
+            if capsule_clearance(P0.reshape(-1, 3), P1.reshape(-1, 3), R, obs).min() >= 0.0:
+                continue
+            reaching = r is not None and side == motor.arm_side and motor.goal_in_world is not None
+            if reaching:
+                assert r is not None and motor.goal_in_world is not None
+                aim, target = motor.goal_in_world, r.target_id
+            else:
+                aim, target = motor.palm_in_world(q7, side, st.frames2world) + LEAN_LIFT, -1
+            res, _ = self._solve_clear(aim, F_end, side, "visual", self.params.corrector or "ccd", target)
+            if res.q is None:
+                continue
+            remaining = 0.0 if traj is None else traj.t_end - t
+            arm_side = motor.arm_side
+            self._plan_arm(t, side, res.q, max(remaining, self.params.lean_duration), None, frames2world=F_end)
+            motor.arm_side = arm_side  # re-planning the other arm does not make it the reaching one
 
     def _planning_frames(self) -> np.ndarray:
         """The body frames a reach is planned in: as now, or with the trunk where a stoop under
@@ -1149,7 +1243,9 @@ class Agent:
         st = self.state
         return st.motor.palm_in_world(st.q_rest[st.motor.chain(side).joint_indices], side, st.frames2world)
 
-    def _noisy(self, q7_goal: np.ndarray, side: Side, t: float) -> np.ndarray:
+    def _noisy(
+        self, q7_goal: np.ndarray, side: Side, t: float, frames2world: np.ndarray | None = None, target: tuple = ()
+    ) -> np.ndarray:
         """Signal-dependent motor noise (Harris & Wolpert 1998): each joint's command is off by a
         Gaussian whose SD grows in proportion to the joint's travel (``params.motor_noise`` rad
         per rad)."""
@@ -1157,7 +1253,21 @@ class Agent:
         if k <= 0.0:
             return q7_goal
         q0, _, _ = self.state.motor.arm_state(t, side, self.state.q)
-        return signal_dependent(q7_goal, q0, k, self.motor_rng)
+        noisy = signal_dependent(q7_goal, q0, k, self.motor_rng)
+        if frames2world is None:
+            return noisy
+        # the error lies in the task-irrelevant directions where it can: a command that would put
+        # the arm into a known obstacle (the table just under the grasp) has its error scaled down
+        sh2w = shoulder2world(self.model, frames2world, side)
+        obs = self.world.geometry.near(
+            sh2w[:3, 3], self.name, known_ids=set(self.memory.known_ids()), exclude_ids=self._held_ids() + target
+        )
+        if len(obs) == 0:
+            return noisy
+        Q = q7_goal[None] + NOISE_SCALES[:, None] * (noisy - q7_goal)[None]
+        P0, P1, R = arm_capsules(self.model, side, sh2w, Q)
+        ok = np.flatnonzero(path_clearance(P0, P1, R, obs).min(axis=1) >= 0.0)
+        return Q[int(ok[0])] if len(ok) else q7_goal
 
     def _perceived_grasp(self, object_id: int, side: Side, t: float, robust_to_cuts: bool = False):
         """Grasp point from a foveal inspection look, else from the believed box centre (None if
@@ -1186,13 +1296,15 @@ class Agent:
             raise RuntimeError(f"agent {self.name!r}: visual reach for object {object_id} it does not believe in")
         aim = palm_aim(g, self.shoulder_in_world(side), self.grasp_standoff)
         F = self._planning_frames()
-        res = motor.solve(aim, F, side, "visual", self.params.corrector)
+        res, aim = self._solve_clear(aim, F, side, "visual", self.params.corrector, object_id)
         status = motor.goal_status_of(res, aim, F, side)
         res, status, F = self._stoop(aim, side, t, res, status)
         motor.goal_surface = g
         motor.goal_in_world, motor.goal_status = aim, status
         dist = float(np.linalg.norm(self.hand_point_in_world(side) - aim))
-        self._plan_arm(t, side, self._noisy(res.q, side, t), motor.fitts(dist), object_id, frames2world=F)
+        self._plan_arm(
+            t, side, self._noisy(res.q, side, t, F, (object_id,)), motor.fitts(dist), object_id, frames2world=F
+        )
         self._note_hand_onset(t)
         self._start_grip(side, t)
         # the eyes go on to the grasp point: the same saccade's goal when it is near (no new latency)
@@ -1216,16 +1328,18 @@ class Agent:
         assert g is not None  # the correction follows a visual reach, which set a surface goal
         aim = palm_aim(g, self.shoulder_in_world(side), self.grasp_standoff)
         F = self._planning_frames()
-        res = motor.solve(aim, F, side, "visual", self.params.corrector)
+        res, aim = self._solve_clear(aim, F, side, "visual", self.params.corrector, object_id)
         assert motor.arm is not None  # the correction follows the visual reach's plan
         if np.max(np.abs(res.q - motor.arm.goal)) < 1e-4:
             return
+        before = (motor.arms[side], motor.goal_surface, motor.goal_in_world, motor.goal_status)
         motor.goal_surface = g
         motor.goal_in_world, motor.goal_status = aim, motor.goal_status_of(res, aim, F, side)
         remaining = motor.arm.t0 + motor.arm.duration - t
-        self._plan_arm(
-            t, side, self._noisy(res.q, side, t), max(remaining, self.params.correction_duration), object_id, frames2world=F
-        )
+        q7 = self._noisy(res.q, side, t, F, (object_id,))
+        status = self._plan_arm(t, side, q7, max(remaining, self.params.correction_duration), object_id, frames2world=F)
+        if status in ("goal_in_collision", "no_path"):  # no clear path to the new aim: keep the running plan
+            motor.arms[side], motor.goal_surface, motor.goal_in_world, motor.goal_status = before
 
     def _reach_from_memory(self, object_id: int, side: Side, t: float) -> None:
         st, motor = self.state, self.state.motor
@@ -1237,11 +1351,13 @@ class Agent:
         sh = self.shoulder_in_world(side)
         g = remembered_grasp_point(p_aim, motor.half_width, sh)
         aim = palm_aim(g, sh, self.grasp_standoff)
-        res = motor.solve(aim, st.frames2world, side, "memory", None)
+        res, aim = self._solve_clear(aim, st.frames2world, side, "memory", None, object_id)
         motor.goal_surface = g
         motor.goal_in_world, motor.goal_status = aim, motor.goal_status_of(res, aim, st.frames2world, side)
         dist = float(np.linalg.norm(self.hand_point_in_world(side) - aim))
-        self._plan_arm(t, side, self._noisy(res.q, side, t), motor.fitts(dist), object_id)
+        self._plan_arm(
+            t, side, self._noisy(res.q, side, t, st.frames2world, (object_id,)), motor.fitts(dist), object_id
+        )
         self._note_hand_onset(t)
         self._start_grip(side, t)
 

@@ -133,7 +133,14 @@ class Motor:
         return max(p.min_duration, fitts_duration(max(distance, W / 2.0 + 1e-6), W, a=p.fitts_a, b=p.fitts_b))
 
     def solve(
-        self, g_in_world: np.ndarray, frames2world: np.ndarray, side: Side, model: ArmModel, corrector: Corrector | None
+        self,
+        g_in_world: np.ndarray,
+        frames2world: np.ndarray,
+        side: Side,
+        model: ArmModel,
+        corrector: Corrector | None,
+        *,
+        level_hand: bool = False,
     ) -> ReachResult:
         """Solve so that the palm point (not the wrist) lands on ``g_in_world``.
 
@@ -147,6 +154,29 @@ class Motor:
         d = self.params.palm_offset_fraction * self.model.dims["hand"]
         f = g_sh / max(np.linalg.norm(g_sh), 1e-9)
         chain = self.chain(side)
+        if level_hand and corrector is not None:
+            # the hand level, pointing along the horizontal approach (fingers clear of a table top):
+            # hand axes x = the approach's right, y = up, z = back along it (the hand's long axis is -z)
+            Rs = sh2w[:3, :3]
+            fw = Rs @ f
+            fw[2] = 0.0
+            n = float(np.linalg.norm(fw))
+            if n > 1e-9:
+                fw /= n
+                up = np.array([0.0, 0.0, 1.0])
+                z = -fw
+                x = np.cross(up, z)
+                R = Rs.T @ np.column_stack([x, np.cross(z, x), z])
+                f_sh = Rs.T @ fw
+                return solve_reach(
+                    self.model,
+                    g_sh - d * f_sh,
+                    side=side,
+                    model=model,
+                    corrector=corrector,
+                    frame="shoulder",
+                    orientation=R,
+                )
         res = None
         for _ in range(1 if corrector is None else 4):
             res = solve_reach(self.model, g_sh - d * f, side=side, model=model, corrector=corrector, frame="shoulder")

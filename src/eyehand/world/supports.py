@@ -64,6 +64,19 @@ def _clear_rest_on_table(scene, model: BodyModel, seat_top, table, root2world):
     others = [o.object_id for o in scene.objects if o.owner is None and o.name != table[1]]
     obstacles = Obstacles.from_scene(scene, ids=others)
     caps = {s: [i for i, c in enumerate(model.capsules) if c.segment in ARM_SEGMENTS[s]] for s in ("r", "l")}
+    # first choice: the hands on the table just past its near edge, elbows down by the trunk
+    V = scene.world_vertices(scene.by_name(table[1]).object_id)
+    edge = float((V @ root2world[:3, :3])[:, 1].min() - root2world[:3, :3][:, 1] @ root2world[:3, 3])
+    q, _ = seated_posture(model, seat_top=seat_top, table_top=table[0], table_edge=edge)
+    F = forward_kinematics(model, q, root2world)
+    P0, P1, R = capsules_in_world(model, F)
+    hands = [i for i, c in enumerate(model.capsules) if c.segment in ("hand_r", "hand_l")]
+    mids = 0.5 * (P0[hands] + P1[hands])[:, :2]
+    arm = caps["r"] + caps["l"]
+    on_edge = abs(q[model.index("wrist_deviation_r")]) > 0.0
+    if on_edge and _top_under(scene, mids, table[0] - 1e-6, table[0] + 1e-6) is not None:
+        if len(obstacles) == 0 or capsule_clearance(P0[arm], P1[arm], R[arm], obstacles).min() >= REST_CLEARANCE_M:
+            return q
     chosen = []
     for k, s in enumerate(("r", "l")):
         for rot in REST_ROTATIONS_RAD:
