@@ -73,16 +73,19 @@ def _summary(times_s, ok, free, lengths, jerks) -> dict:
 def _eyehand(problems) -> tuple[dict, list]:
     from eyehand.planning import plan_arm_path
 
-    p0 = problems[0]
-    plan_arm_path(p0.model, p0.side, p0.shoulder2world, p0.q_start, p0.q_goal, p0.obstacles)  # compile outside
+    for p0 in problems[:6]:  # compile (or load the cache) outside the timings
+        plan_arm_path(p0.model, p0.side, p0.shoulder2world, p0.q_start, p0.q_goal, p0.obstacles)
     times, ok, free, lengths, jerks, per = [], [], [], [], [], []
     statuses: dict[str, int] = {}
+    margins: dict[str, int] = {}
     for p in problems:
         t0 = time.perf_counter()
         r = plan_arm_path(p.model, p.side, p.shoulder2world, p.q_start, p.q_goal, p.obstacles)
         times.append(time.perf_counter() - t0)
         statuses[r.status] = statuses.get(r.status, 0) + 1
         if r.ok:
+            key = f"{100 * r.margin_m:.2g} cm"
+            margins[key] = margins.get(key, 0) + 1
             tr = r.trajectory(DURATION_S)
             clr, length, jerk = _metrics(p, tr.position)
             ok.append(True)
@@ -97,6 +100,7 @@ def _eyehand(problems) -> tuple[dict, list]:
         per.append(bool(free[-1]))
     out = _summary(times, ok, free, lengths, jerks)
     out["statuses"] = statuses
+    out["margins"] = margins  # the margin kept by the returned paths (the full one, or a relaxed pass)
     return out, per
 
 
@@ -115,12 +119,12 @@ def _waypoint_position(W: np.ndarray):
     return position
 
 
-def _ompl(problems, clearance_m: float) -> tuple[dict, list]:
+def _ompl(problems, params) -> tuple[dict, list]:
     from ompl import base as ob  # type: ignore[import-untyped]
     from ompl import geometric as og
     from ompl import util as ou
 
-    from eyehand.collision import arm_capsules, path_clearance
+    from eyehand.planning import RequirementChecker
 
     ou.setLogLevel(ou.LOG_NONE)
     times, ok, free, lengths, jerks, per = [], [], [], [], [], []
@@ -132,16 +136,13 @@ def _ompl(problems, clearance_m: float) -> tuple[dict, list]:
             bounds.setLow(j, float(chain.lower[j]))
             bounds.setHigh(j, float(chain.upper[j]))
         space.setBounds(bounds)
-        ends = np.stack([p.q_start, p.q_goal])
-        P0, P1, R = arm_capsules(p.model, p.side, p.shoulder2world, ends)
-        ce = path_clearance(P0, P1, R, p.obstacles)
-        thr = np.minimum(clearance_m, np.maximum(0.0, ce.min(axis=0)))
-        model, side, sh2w, obs = p.model, p.side, p.shoulder2world, p.obstacles
+        checker = RequirementChecker(p.model, p.side, p.shoulder2world, p.q_start, p.q_goal, p.obstacles, params)
+        q = np.empty(7)
 
-        def valid(state, model=model, side=side, sh2w=sh2w, obs=obs, thr=thr):
-            q = np.array([state[i] for i in range(7)])
-            A, B, Rr = arm_capsules(model, side, sh2w, q[None])
-            return bool(np.all(path_clearance(A, B, Rr, obs, cutoff=0.1)[0] >= thr))
+        def valid(state, checker=checker, q=q):
+            for i in range(7):
+                q[i] = state[i]
+            return checker.valid(q)
 
         ss = og.SimpleSetup(space)
         ss.setStateValidityChecker(valid)
@@ -195,6 +196,8 @@ def run(n_problems: int = 500, seed: int = 0, planners=PLANNERS, n_targets: int 
     out: dict = {
         "n_problems": len(problems),
         "dropped": ps.dropped,
+        "dropped_by_kind": ps.dropped_by_kind,
+        "clutter_redrawn": ps.clutter_redrawn,
         "seed": int(seed),
         "duration_s": DURATION_S,
         "clearance_m": PlannerParams().clearance_m,
@@ -207,7 +210,7 @@ def run(n_problems: int = 500, seed: int = 0, planners=PLANNERS, n_targets: int 
             out["planners"][name], per[name] = _eyehand(problems)
         else:
             try:
-                out["planners"][name], per[name] = _ompl(problems, PlannerParams().clearance_m)
+                out["planners"][name], per[name] = _ompl(problems, PlannerParams())
             except ImportError as exc:
                 out["planners"][name] = {"error": f"OMPL is not importable ({type(exc).__name__}: {exc}); skipped"}
     e, o = out["planners"].get("eyehand", {}), out["planners"].get("ompl", {})
@@ -223,7 +226,7 @@ def run(n_problems: int = 500, seed: int = 0, planners=PLANNERS, n_targets: int 
 def format_table(res: dict) -> str:
     rows = [
         f"plan benchmark: {res['n_problems']} table-top problems (seed {res['seed']}, {res['dropped']} dropped: goal "
-        f"in collision for every swivel), margin {100 * res['clearance_m']:.0f} cm, executed over {res['duration_s']} s",
+        f"in collision for every swivel: {res.get('dropped_by_kind')}), margin {100 * res['clearance_m']:.0f} cm, executed over {res['duration_s']} s",
         f"{'planner':<8} {'median us':>10} {'p99 us':>10} {'success':>8} {'coll-free':>9} {'length rad':>10} {'max jerk':>10}",
     ]
     for name, r in res["planners"].items():
@@ -238,6 +241,7 @@ def format_table(res: dict) -> str:
         )
     if "statuses" in res["planners"].get("eyehand", {}):
         rows.append(f"  eyehand statuses: {res['planners']['eyehand']['statuses']}")
+        rows.append(f"  eyehand margins kept mid-movement: {res['planners']['eyehand'].get('margins')}")
     for k, v in res.get("ratios", {}).items():
         rows.append(f"  {k.replace('_over_', ' / ')} median time: {v:.1f}x")
     if res.get("eyehand_free_where_ompl_succeeded") is not None:

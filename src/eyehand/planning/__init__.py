@@ -7,7 +7,15 @@ problems of the benchmark are in ``eyehand.planning.problems``. See docs/plannin
 """
 
 from .params import DEFAULT_SWIVEL_ANGLES, PlannerParams
-from .planner import STATUSES, ArmPath, plan_arm_path
+from .planner import STATUSES, ArmPath, RequirementChecker, plan_arm_path
 from .swivel import swivel_goals
 
-__all__ = ["DEFAULT_SWIVEL_ANGLES", "STATUSES", "ArmPath", "PlannerParams", "plan_arm_path", "swivel_goals"]
+__all__ = [
+    "DEFAULT_SWIVEL_ANGLES",
+    "STATUSES",
+    "ArmPath",
+    "PlannerParams",
+    "RequirementChecker",
+    "plan_arm_path",
+    "swivel_goals",
+]

@@ -20,7 +20,9 @@ import numba
 import numpy as np
 
 from ..body.arm import arm_fk_kernel
-from ..collision.kernels import seg_obstacle
+from ..collision.kernels import CYLINDER, seg_obstacle, segment_segment_params
+
+WINDOWS = 8  # time windows of the per-candidate broad phase
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -87,6 +89,108 @@ def capsule_clearance_one(
     return best, bt
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _lower_bound(ax, ay, az, bx, by, bz, j, kind, w2o, params, centre, bound):
+    """A lower bound on the distance of segment a-b to obstacle ``j``: its bounding sphere, and for
+    a cylinder its axis segment less the radius (the cylinder lies in that capsule)."""
+    dx, dy, dz = bx - ax, by - ay, bz - az
+    dd = dx * dx + dy * dy + dz * dz
+    cx, cy, cz = centre[j, 0] - ax, centre[j, 1] - ay, centre[j, 2] - az
+    t = 0.0
+    if dd > 0.0:
+        t = min(1.0, max(0.0, (cx * dx + cy * dy + cz * dz) / dd))
+    vx, vy, vz = cx - t * dx, cy - t * dy, cz - t * dz
+    lb = math.sqrt(vx * vx + vy * vy + vz * vz) - bound[j]
+    if kind[j] == CYLINDER:
+        M = w2o
+        oax = M[j, 0, 0] * ax + M[j, 0, 1] * ay + M[j, 0, 2] * az + M[j, 0, 3]
+        oay = M[j, 1, 0] * ax + M[j, 1, 1] * ay + M[j, 1, 2] * az + M[j, 1, 3]
+        oaz = M[j, 2, 0] * ax + M[j, 2, 1] * ay + M[j, 2, 2] * az + M[j, 2, 3]
+        obx = M[j, 0, 0] * bx + M[j, 0, 1] * by + M[j, 0, 2] * bz + M[j, 0, 3]
+        oby = M[j, 1, 0] * bx + M[j, 1, 1] * by + M[j, 1, 2] * bz + M[j, 1, 3]
+        obz = M[j, 2, 0] * bx + M[j, 2, 1] * by + M[j, 2, 2] * bz + M[j, 2, 3]
+        h = params[j, 1]
+        s, u = segment_segment_params(oax, oay, oaz, obx, oby, obz, 0.0, 0.0, -h, 0.0, 0.0, h)
+        px = oax + s * (obx - oax)
+        py = oay + s * (oby - oay)
+        pz = oaz + s * (obz - oaz) - (-h + 2.0 * h * u)
+        lc = math.sqrt(px * px + py * py + pz * pz) - params[j, 0]
+        if lc > lb:
+            lb = lc
+    return lb
+
+
+@numba.njit(cache=True, nogil=True)
+def clearance_subset(
+    ax, ay, az, bx, by, bz, r, idx, n_idx, kind, w2o, params, centre, bound, tri_start, tri_count, triangles,
+    tri_sphere, pseudo, cap, lbs,
+):  # fmt: skip
+    """:func:`capsule_clearance_one` over the obstacles ``idx[:n_idx]`` only (the per-plan broad
+    phase), with the cylinders' axis bound as well as the bounding spheres; the obstacle of the
+    smallest bound is queried first, so that the cap falls at once. ``lbs`` (>= n_idx,) scratch."""
+    best = cap
+    bt = 0.0
+    k0 = -1
+    lo = cap
+    for k in range(n_idx):
+        lb = _lower_bound(ax, ay, az, bx, by, bz, idx[k], kind, w2o, params, centre, bound) - r
+        lbs[k] = lb
+        if lb < lo:
+            lo = lb
+            k0 = k
+    if k0 < 0:
+        return best, bt
+    k = k0
+    for _ in range(n_idx + 1):
+        if lbs[k] < best:
+            j = idx[k]
+            sd, t_w, _, _, _ = seg_obstacle(
+                ax, ay, az, bx, by, bz, j, kind, w2o, params, tri_start, tri_count, triangles, tri_sphere, pseudo,
+                best + r,
+            )  # fmt: skip
+            sd -= r
+            if sd < best:
+                best = sd
+                bt = t_w
+        k = 0 if k == k0 else k + 1
+        if k == k0:
+            k += 1
+        if k >= n_idx:
+            break
+    return best, bt
+
+
+@numba.njit(cache=True, nogil=True)
+def posture_slack(
+    q, origins, axes, S, frame, c0, c1, R,
+    kind, w2o, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo,
+    c, half, slope, base_a, base_g, PA0, PA1, PG0, PG1, cap, out,
+):  # fmt: skip
+    """``out`` (3,): per arm capsule at posture ``q``, clearance minus the continuous requirement
+    ``max(0, min(c, base_a - half + slope d_a, base_g - half + slope d_g))`` (the rule every point of an
+    eyehand path keeps, docs/planning.md#the-requirement; the benchmark's OMPL validity checker)."""
+    T = np.empty((8, 4, 4))
+    P0 = np.empty((3, 3))
+    P1 = np.empty((3, 3))
+    arm_fk_kernel(origins, axes, q, T)
+    _capsules(T, S, frame, c0, c1, P0, P1)
+    for i in range(3):
+        d, tw = capsule_clearance_one(
+            P0[i, 0], P0[i, 1], P0[i, 2], P1[i, 0], P1[i, 1], P1[i, 2], R[i],
+            kind, w2o, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo, cap,
+        )  # fmt: skip
+        da = 0.0
+        dg = 0.0
+        for r in range(3):
+            p = P0[i, r] + tw * (P1[i, r] - P0[i, r])
+            ea = p - (PA0[i, r] + tw * (PA1[i, r] - PA0[i, r]))
+            eg = p - (PG0[i, r] + tw * (PG1[i, r] - PG0[i, r]))
+            da += ea * ea
+            dg += eg * eg
+        req = min(c, base_a[i] - half + slope * math.sqrt(da), base_g[i] - half + slope * math.sqrt(dg))
+        out[i] = d - max(0.0, req)
+
+
 @numba.njit(cache=True, nogil=True)
 def motion_bounds(b, via, Lc, accel_bump, out):
     """``out`` (3, GRID + 1): per arm capsule, a bound on how far any point of its axis has moved
@@ -126,7 +230,7 @@ def motion_bounds(b, via, Lc, accel_bump, out):
 def evaluate_path(
     b, via, Lc, accel_bump, origins, axes, S, frame, c0, c1, R,
     kind, w2o, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo,
-    c_s, step, slope, clr_a, clr_g, base_a, base_g, PA0, PA1, PG0, PG1, cap, D, q_worst,
+    c_s, step, slope, clr_a, clr_g, base_a, base_g, PA0, PA1, PG0, PG1, cap, D, q_worst, early,
 ):  # fmt: skip
     """Check one candidate path: the direct quintic ``b`` (6, 7) (coefficients in tau) plus ``via``
     (7,) times ``bump``.
@@ -150,17 +254,42 @@ def evaluate_path(
     """
     grid = D.shape[1] - 1
     motion_bounds(b, via, Lc, accel_bump, D)
+    n_obs = kind.shape[0]
+    # broad phase per capsule and time window: the obstacles it may come within cap of there
     T = np.empty((8, 4, 4))
     P0 = np.empty((3, 3))
     P1 = np.empty((3, 3))
     q = np.empty(7)
+    idx = np.empty((3, WINDOWS, max(n_obs, 1)), np.int64)
+    n_idx = np.zeros((3, WINDOWS), np.int64)
+    for w in range(WINDOWS):
+        g0 = (w * grid) // WINDOWS
+        g1 = ((w + 1) * grid) // WINDOWS
+        t = g0 / grid
+        bb = bump_value(t)
+        for j in range(7):
+            q[j] = ((((b[5, j] * t + b[4, j]) * t + b[3, j]) * t + b[2, j]) * t + b[1, j]) * t + b[0, j] + via[j] * bb
+        arm_fk_kernel(origins, axes, q, T)
+        _capsules(T, S, frame, c0, c1, P0, P1)
+        for i in range(3):
+            reach = D[i, g1] - D[i, g0] + R[i] + cap
+            for j in range(n_obs):
+                lb = _lower_bound(P0[i, 0], P0[i, 1], P0[i, 2], P1[i, 0], P1[i, 1], P1[i, 2], j, kind, w2o, params,
+                                  centre, bound)  # fmt: skip
+                if lb < reach:
+                    idx[i, w, n_idx[i, w]] = j
+                    n_idx[i, w] += 1
+    lbs = np.empty(max(n_obs, 1))
     half = 0.5 * step
     worst = np.inf
     wt = 0.5
     wi = -1
     mc = cap
     n_eval = 0
-    for i in range(3):
+    for ii in range(3):
+        i = 2 - ii  # the hand first: it comes nearest most often
+        if early and worst < 0.0:
+            break  # a failed candidate: its first violated stretch is enough to push on
         total = D[i, grid]
         if total <= 0.0:
             continue
@@ -174,15 +303,16 @@ def evaluate_path(
             cell = D[i, g + 1] - D[i, g]
             f = 0.0 if cell <= 0.0 else min(1.0, max(0.0, (s - D[i, g]) / cell))
             t = (g + f) / grid
+            wn = min(WINDOWS - 1, (g * WINDOWS) // grid)
             bb = bump_value(t)
             for j in range(7):
                 q[j] = ((((b[5, j] * t + b[4, j]) * t + b[3, j]) * t + b[2, j]) * t + b[1, j]) * t + b[0, j]
                 q[j] += via[j] * bb
             arm_fk_kernel(origins, axes, q, T)
             _capsules(T, S, frame, c0, c1, P0, P1)
-            d, tw = capsule_clearance_one(
-                P0[i, 0], P0[i, 1], P0[i, 2], P1[i, 0], P1[i, 1], P1[i, 2], R[i],
-                kind, w2o, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo, cap,
+            d, tw = clearance_subset(
+                P0[i, 0], P0[i, 1], P0[i, 2], P1[i, 0], P1[i, 1], P1[i, 2], R[i], idx[i, wn], n_idx[i, wn],
+                kind, w2o, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo, cap, lbs,
             )  # fmt: skip
             n_eval += 1
             req = c_s
@@ -207,6 +337,8 @@ def evaluate_path(
                     q_worst[j] = q[j]
             if sl < 0.0:
                 s += step
+            elif early and worst < 0.0:
+                break  # past the violated stretch
             elif req < c_s:
                 s += (sl + step) / (1.0 + slope)
             else:
@@ -242,6 +374,58 @@ def point_jacobian(origins, axes, S, q, frame_index, p, out):
         out[2, j] = wx * ry - wy * rx
 
 
+@numba.njit(cache=True, nogil=True)
+def least_norm_step(A, c, n, via, max_step, out):
+    """The smallest bounce ``v`` with ``A[k] . v >= c[k]`` for the rows ``k < n`` (an active set on
+    the violated rows, least norm ``A_a^T (A_a A_a^T)^-1 c_a``), moved at most ``max_step`` from
+    ``via``, into ``out``; returns False when it does not move."""
+    active = np.zeros(n, np.bool_)
+    for j in range(7):
+        out[j] = via[j]
+    for _ in range(n):
+        grew = False
+        for k in range(n):
+            if not active[k]:
+                a = 0.0
+                for j in range(7):
+                    a += A[k, j] * out[j]
+                if a < c[k] - 1e-9:
+                    active[k] = True
+                    grew = True
+        if not grew:
+            break
+        m = 0
+        for k in range(n):
+            if active[k]:
+                m += 1
+        Aa = np.empty((m, 7))
+        ca = np.empty(m)
+        r = 0
+        for k in range(n):
+            if active[k]:
+                Aa[r] = A[k]
+                ca[r] = c[k]
+                r += 1
+        M = Aa @ Aa.T + 1e-9 * np.eye(m)
+        lam = np.linalg.solve(M, ca)
+        for j in range(7):
+            v = 0.0
+            for r in range(m):
+                v += Aa[r, j] * lam[r]
+            out[j] = v
+    d2 = 0.0
+    for j in range(7):
+        d2 += (out[j] - via[j]) ** 2
+    dn = math.sqrt(d2)
+    if dn < 1e-9:
+        return False
+    if dn > max_step:
+        f = max_step / dn
+        for j in range(7):
+            out[j] = via[j] + (out[j] - via[j]) * f
+    return True
+
+
 def capsule_levers(origins, frame, c0, c1) -> np.ndarray:
     """(3, 7) lever arms, m: for arm capsule ``i`` and joint ``j`` a bound on the distance from the
     joint to any point of the capsule's axis, valid in every posture (0 for the joints beyond the
@@ -265,14 +449,18 @@ def capsule_levers(origins, frame, c0, c1) -> np.ndarray:
 def push_directions(
     q, origins, axes, S, frame, c0, c1, R,
     kind, w2o, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo,
-    threshold, worst_capsule, push, lift,
+    threshold, worst_capsule, push, lift, slope, base_a, base_g, PA0, PA1, PG0, PG1,
 ):  # fmt: skip
     """Joint-space directions at posture ``q`` (7,) that raise the clearance, into ``push``, ``lift``.
 
     ``push = sum_i w_i J_i^T n_i`` over the capsules nearer than ``threshold`` (``w_i`` their deficit,
     the ``worst_capsule`` at least 1e-3): ``n_i`` the unit normal from the nearest obstacle, ``J_i``
     the Jacobian of the capsule's witness point on its surface. ``lift = J^T z`` of the hand's end.
-    Returns the unweighted ``|J^T n|^2`` of the worst capsule (the linear gain of a push along it).
+    Where the worst capsule's requirement still ramps (``base + slope d``, d its witness point's
+    displacement from the start or goal placement, docs/planning.md#the-requirement) its row is
+    ``J^T (n - slope e)``, ``e`` the unit displacement: moving that point further from its end
+    placement raises the requirement too. Returns the unweighted squared norm of the worst
+    capsule's row (the linear gain of a push along it).
     """
     T = np.empty((8, 4, 4))
     P0 = np.empty((3, 3))
@@ -311,9 +499,26 @@ def push_directions(
         p[1] = ay + bt * (by - ay) - r * ny
         p[2] = az + bt * (bz - az) - r * nz
         point_jacobian(origins, axes, S, q, frame[i], p, J)
+        ex, ey, ez = 0.0, 0.0, 0.0
+        if i == worst_capsule:  # the ramped requirement's own gradient
+            wx, wy, wz = ax + bt * (bx - ax), ay + bt * (by - ay), az + bt * (bz - az)
+            eax = wx - (PA0[i, 0] + bt * (PA1[i, 0] - PA0[i, 0]))
+            eay = wy - (PA0[i, 1] + bt * (PA1[i, 1] - PA0[i, 1]))
+            eaz = wz - (PA0[i, 2] + bt * (PA1[i, 2] - PA0[i, 2]))
+            egx = wx - (PG0[i, 0] + bt * (PG1[i, 0] - PG0[i, 0]))
+            egy = wy - (PG0[i, 1] + bt * (PG1[i, 1] - PG0[i, 1]))
+            egz = wz - (PG0[i, 2] + bt * (PG1[i, 2] - PG0[i, 2]))
+            da = math.sqrt(eax * eax + eay * eay + eaz * eaz)
+            dg = math.sqrt(egx * egx + egy * egy + egz * egz)
+            ra = base_a[i] + slope * da
+            rg = base_g[i] + slope * dg
+            if ra <= rg and ra < threshold and da > 1e-9:
+                ex, ey, ez = slope * eax / da, slope * eay / da, slope * eaz / da
+            elif rg < ra and rg < threshold and dg > 1e-9:
+                ex, ey, ez = slope * egx / dg, slope * egy / dg, slope * egz / dg
         g2 = 0.0
         for j in range(7):
-            g = J[0, j] * nx + J[1, j] * ny + J[2, j] * nz
+            g = J[0, j] * (nx - ex) + J[1, j] * (ny - ey) + J[2, j] * (nz - ez)
             push[j] += w * g
             g2 += g * g
         if i == worst_capsule:
@@ -328,7 +533,10 @@ __all__ = [
     "bump_value",
     "capsule_clearance_one",
     "capsule_levers",
+    "clearance_subset",
+    "posture_slack",
     "evaluate_path",
+    "least_norm_step",
     "motion_bounds",
     "point_jacobian",
     "push_directions",

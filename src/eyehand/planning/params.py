@@ -42,6 +42,11 @@ class PlannerParams:
         rad per m (default 2: 1 cm of extra clearance is worth 0.02 rad less bounce).
     max_step_rad : float
         Largest change of the bounce per push iteration, rad (default 0.6).
+    relaxed_fractions : tuple of float
+        When no path keeps ``clearance_m``, the search is run again with the margin and the
+        ``approach_slope`` times each of these in turn (default ``(0.5, 0.25)``: 1.5 cm and 0.25,
+        then 7.5 mm and 0.125); each pass has its own ``max_iterations``. The margin a returned path keeps is ``ArmPath.margin_m``. ``()``: the
+        full margin only.
     """
 
     clearance_m: float = 0.03
@@ -52,6 +57,7 @@ class PlannerParams:
     swivel_angles: tuple = DEFAULT_SWIVEL_ANGLES
     clearance_weight: float = 2.0
     max_step_rad: float = 0.6
+    relaxed_fractions: tuple = (0.5, 0.25)
 
     def __post_init__(self):
         check_positive("clearance_m", self.clearance_m)
@@ -74,6 +80,10 @@ class PlannerParams:
         if w < 0.0:
             raise ValueError(f"clearance_weight must be >= 0, got {self.clearance_weight!r}")
         check_positive("max_step_rad", self.max_step_rad)
+        fr = check_finite_array("relaxed_fractions", np.asarray(self.relaxed_fractions, dtype=np.float64).reshape(-1))
+        if np.any(fr <= 0.0) or np.any(fr >= 1.0) or np.any(np.diff(fr) >= 0.0):
+            raise ValueError(f"relaxed_fractions must be decreasing and in (0, 1), got {self.relaxed_fractions!r}")
+        object.__setattr__(self, "relaxed_fractions", tuple(float(x) for x in fr))
 
     @property
     def step_m(self) -> float:

@@ -14,7 +14,7 @@ directions are tried, smallest bounce first, each pushed on in the same way.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -24,13 +24,14 @@ from ..motion import Trajectory, ViaTrajectory, quintic_coefficients
 from ..motion.via import BUMP_MAX_ACCEL
 from ..types import Side
 from ..validate import check_choice, check_finite_array, check_positive, check_rigid_transform
-from .kernel import bump_value, capsule_levers, evaluate_path, push_directions
+from .kernel import bump_value, capsule_levers, evaluate_path, least_norm_step, posture_slack, push_directions
 from .params import PlannerParams
 from .sampling import GRID, lever_arms
 from .swivel import swivel_goals
 
 STATUSES = ("straight", "via", "goal_in_collision", "no_path")
-CAP_STEPS = 24  # clearance is computed exactly up to the margin plus this many steps (skips beyond)
+CAP_STEPS = 8  # clearance is computed exactly up to the margin plus this many steps (skips beyond)
+EARLY_EXIT = True  # a failed candidate is checked only up to the end of its first violated stretch
 MIN_BUMP = 0.05  # a sample this near an end is pushed as if the bounce moved it this much
 OVERSHOOT = 0.5  # a push aims this many steps beyond the requirement at the worst sample
 STALL = 3  # pushes without progress before the next seed
@@ -78,7 +79,11 @@ class ArmPath:
     duration : float or None
         The movement time the plan was made for (None: any, for a start at rest).
     elapsed_s : float
-        Planning wall-clock time, s.
+        Planning wall-clock time, s (all passes).
+    margin_m : float
+        The margin the path keeps mid-movement, m: ``params.clearance_m``, or a relaxed one
+        (``params.relaxed_fractions``) when no path kept the full margin; for a failed plan, the
+        last one tried.
     """
 
     status: str
@@ -94,6 +99,7 @@ class ArmPath:
     acceleration: np.ndarray
     duration: float | None
     elapsed_s: float
+    margin_m: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -140,9 +146,7 @@ class _Problem:
         self.c_s = self.c + self.half  # sample-level requirement: the continuous path keeps c
         self.cap = self.c_s + CAP_STEPS * self.step
         self.L = _lever_arms(model, side)
-        chain, self.frame, self.c0, self.c1, self.R = arm_capsule_geometry(model, side)
-        self.origins, self.axes = chain.origins, chain.axes
-        self.Lc = capsule_levers(chain.origins, self.frame, self.c0, self.c1)
+        self.origins, self.axes, self.frame, self.c0, self.c1, self.R, self.Lc = _geometry(model, side)
         self.D = np.empty((3, GRID + 1))
         self.S = np.ascontiguousarray(sh2w)
         self.model, self.side = model, side
@@ -191,10 +195,11 @@ class _Problem:
         if self.empty:
             return np.inf, -1, np.inf, 0.5
         clr_a, clr_g, base_a, base_g, PA0, PA1, PG0, PG1 = ends
+        self.ends = (base_a, base_g, PA0, PA1, PG0, PG1)
         worst, t, i, mc, n = evaluate_path(
             b, via, self.Lc, BUMP_MAX_ACCEL, self.origins, self.axes, self.S, self.frame, self.c0, self.c1, self.R,
             *self.oargs, self.c_s, self.step, self.p.approach_slope, clr_a, clr_g, base_a, base_g, PA0, PA1, PG0,
-            PG1, self.cap, self.D, self.q_worst,
+            PG1, self.cap, self.D, self.q_worst, EARLY_EXIT,
         )  # fmt: skip
         self.n_checks += n
         return float(worst), int(i), float(mc), float(t)
@@ -216,11 +221,26 @@ class _Problem:
                 capsule,
                 self.push,
                 self.lift,
+                self.p.approach_slope,
+                *self.ends,
             )  # fmt: skip
         )
 
 
 _LEVERS: dict = {}
+_GEOMETRY: dict = {}
+
+
+def _geometry(model: BodyModel, side: Side) -> tuple:
+    """The arm's chain and capsules in chain frames and their lever arms, cached per model and side."""
+    key = (id(model), side)
+    G = _GEOMETRY.get(key)
+    if G is None or G[0] is not model:
+        chain, frame, c0, c1, R = arm_capsule_geometry(model, side)
+        Lc = capsule_levers(chain.origins, frame, c0, c1)
+        G = (model, (chain.origins, chain.axes, frame, c0, c1, R, Lc))
+        _GEOMETRY[key] = G
+    return G[1]
 
 
 def _lever_arms(model: BodyModel, side: Side) -> np.ndarray:
@@ -236,6 +256,20 @@ def _lever_arms(model: BodyModel, side: Side) -> np.ndarray:
     return L[1]
 
 
+_DEFAULT_PARAMS = PlannerParams()
+REFINE: tuple = ()
+KEEP_STRAIGHT_ROW = False
+LIFT_SEEDS = np.array(
+    [  # the arm lifted clear first: elbow flexed, upper arm abducted (the elbow out), wrist flexed
+        [-0.3, 0.5, 0.0, 1.0, 0.0, 0.0, 0.2],
+        [-0.2, 0.5, 0.0, 1.0, 0.0, 1.2, 0.0],
+        [-0.2, 0.5, 0.0, 0.8, -0.7, 1.0, -0.3],
+        [-0.2, 0.5, 0.0, 0.8, 0.4, 1.2, -0.3],
+        [0.0, 0.7, 0.3, 1.0, 0.0, 0.0, 0.2],
+        [-0.5, 0.8, 0.0, 0.6, 0.0, 0.0, 0.2],
+    ]
+)
+PRIOR = np.array([0.0, 0.1, 0.0, 0.6, 0.0, 0.0, 0.15])
 REQUESTED_SHARE = 0.5  # part of the candidate budget the requested goal's bounce may use
 
 
@@ -290,7 +324,7 @@ def plan_arm_path(
     qg_req = check_finite_array("q_goal", q_goal, (7,)).copy()
     if not isinstance(obstacles, Obstacles):
         raise TypeError(f"obstacles must be an eyehand.collision.Obstacles, got {obstacles!r}")
-    p = PlannerParams() if params is None else params
+    p = _DEFAULT_PARAMS if params is None else params
     if not isinstance(p, PlannerParams):
         raise TypeError(f"params must be a PlannerParams, got {params!r}")
     v0 = np.zeros(7) if velocity is None else check_finite_array("velocity", velocity, (7,)).copy()
@@ -305,6 +339,25 @@ def plan_arm_path(
     if np.any(qg_req < lo - 1e-9) or np.any(qg_req > hi + 1e-9):
         raise ValueError(f"q_goal must be inside the arm's joint limits, got {qg_req!r}")
     deadline = None if p.time_budget_s is None else t_begin + p.time_budget_s
+    n_checks = iterations = 0
+    r = None
+    for f in (1.0, *p.relaxed_fractions):  # the full margin, then the relaxed ones
+        pf = (
+            p
+            if f == 1.0
+            else replace(p, clearance_m=f * p.clearance_m, approach_slope=f * p.approach_slope, relaxed_fractions=())
+        )
+        r = _plan_once(model, side, sh2w, q0, qg_req, obstacles, pf, v0, a0, T, lo, hi, deadline, t_begin)
+        n_checks += r.n_checks
+        iterations += r.iterations
+        if r.status != "no_path" or (deadline is not None and time.perf_counter() > deadline):
+            break
+    assert r is not None
+    return replace(r, n_checks=n_checks, iterations=iterations, elapsed_s=time.perf_counter() - t_begin)
+
+
+def _plan_once(model, side, sh2w, q0, qg_req, obstacles, p, v0, a0, T, lo, hi, deadline, t_begin) -> ArmPath:
+    """One pass of the planner at the margin ``p.clearance_m`` (see :func:`plan_arm_path`)."""
     pb = _Problem(model, side, sh2w, obstacles, p)
     Tn = 1.0 if T is None else T
 
@@ -323,6 +376,7 @@ def plan_arm_path(
             acceleration=a0,
             duration=T,
             elapsed_s=time.perf_counter() - t_begin,
+            margin_m=p.clearance_m,
         )
 
     def out_of_budget() -> bool:
@@ -399,23 +453,10 @@ def _least_norm(rows, via, max_step) -> np.ndarray | None:
     on the violated rows, least-norm), moved at most ``max_step`` from ``via``; None if degenerate."""
     A = np.array([r[0] for r in rows])
     c = np.array([r[1] for r in rows])
-    v = via.copy()
-    active = np.zeros(len(c), bool)
-    for _ in range(len(c)):
-        viol = A @ v < c - 1e-9
-        if not np.any(viol & ~active):
-            break
-        active |= viol
-        Aa = A[active]
-        M = Aa @ Aa.T + 1e-9 * np.eye(len(Aa))
-        v = Aa.T @ np.linalg.solve(M, c[active])
-    d = v - via
-    n = float(np.linalg.norm(d))
-    if n < 1e-9:
+    out = np.empty(7)
+    if not least_norm_step(A, c, len(rows), via, max_step, out):
         return None
-    if n > max_step:
-        d *= max_step / n
-    return via + d
+    return out
 
 
 def _bounce(pb: _Problem, p: PlannerParams, q0, goal, b, a, share, out_of_budget, best_fail, result, lo, hi, first):
@@ -437,7 +478,7 @@ def _bounce(pb: _Problem, p: PlannerParams, q0, goal, b, a, share, out_of_budget
 
     def accept(via, mc):
         found = [(via, mc)]
-        for f in (0.75, 1.3):  # a smaller and a larger bounce, compared by the cost
+        for f in REFINE:  # a smaller and a larger bounce, compared by the cost
             if out_of_budget():
                 break
             cand = np.clip(f * via, via_lo, via_hi)
@@ -447,39 +488,61 @@ def _bounce(pb: _Problem, p: PlannerParams, q0, goal, b, a, share, out_of_budget
         best = min(found, key=lambda vm: _cost(vm[0], vm[1], p))
         return result("via", qg, best[0], ang, best[1])
 
-    worst, cap_i, mc, tau = first
-    via = zero
     rows: list = []  # linearised constraints: (w g (7,), need at via = 0)
-    seeds = None
-    best_w = worst
-    stalled = 0
-    while not out_of_budget() and pb.iterations < limit:
-        # the worst check of the current candidate: its push direction and linear gain
+    state: dict = {"seeds": None}
+
+    def add_row(cap_i, tau, worst, via) -> bool:
+        """The worst check's push direction and linear gain (at ``pb.q_worst``) as one more row."""
         gain = pb.directions(cap_i)
         g = pb.push.copy()
         gn = float(np.linalg.norm(g))
-        if seeds is None:  # the seeds: along the first push, the hand's lift and fixed directions
+        if state["seeds"] is None:  # the seeds: along the first push, the hand's lift and fixed directions
             dirs = [d / np.linalg.norm(d) for d in (g, pb.lift.copy()) if np.linalg.norm(d) > 1e-9]
             dirs += list(FIXED_DIRECTIONS)
-            seeds = [m * d for m in SEED_MAGNITUDES for d in dirs]
-            seeds.reverse()  # popped from the end: smallest first
+            seeds = list(LIFT_SEEDS) + [m * d for m in SEED_MAGNITUDES for d in dirs]
+            seeds.reverse()  # popped from the end: the lifts, then the smallest first
+            state["seeds"] = seeds
+        if gn <= 1e-12 or gain <= 1e-12:
+            return False
+        w = max(bump_value(tau), MIN_BUMP)
+        u = g * (np.sqrt(gain) / gn)  # the worst capsule's clearance gradient, along the push
+        # clearance(via') ~ clearance(via) + w u . (via' - via) >= requirement + overshoot
+        rows.append((w * u, -worst + OVERSHOOT * pb.step + w * float(u @ via)))
+        if len(rows) > MAX_ROWS:
+            rows.pop(0)
+        return True
+
+    worst, cap_i, mc, tau = first
+    via = zero
+    if PRIOR is not None:  # the usual bounce first: the elbow flexes, the hand rises off the table
+        if KEEP_STRAIGHT_ROW:
+            add_row(cap_i, tau, worst, via)
+        via = np.clip(PRIOR, via_lo, via_hi)
+        worst, cap_i, mc, tau = run(via)
+        if worst >= 0.0:
+            return accept(via, mc)
+    best_w = worst
+    stalled = 0
+    while not out_of_budget() and pb.iterations < limit:
         new_via = None
-        if gn > 1e-12 and gain > 1e-12 and stalled < STALL:
-            w = max(bump_value(tau), MIN_BUMP)
-            u = g * (np.sqrt(gain) / gn)  # the worst capsule's clearance gradient, along the push
-            # clearance(via') ~ clearance(via) + w u . (via' - via) >= requirement + overshoot
-            rows.append((w * u, -worst + OVERSHOOT * pb.step + w * float(u @ via)))
-            if len(rows) > MAX_ROWS:
-                rows.pop(0)
+        if stalled < STALL and add_row(cap_i, tau, worst, via):
             new_via = _least_norm(rows, via, p.max_step_rad)
+        if new_via is not None:
+            new_via = np.clip(new_via, via_lo, via_hi)
+            if float(np.max(np.abs(new_via - via))) < 1e-6:
+                new_via = None  # the joint limits leave no move: next seed
         if new_via is None:
-            if not seeds:
+            seeds = state["seeds"]
+            while seeds:
+                new_via = np.clip(seeds.pop(), via_lo, via_hi)
+                if float(np.max(np.abs(new_via - via))) >= 1e-6:
+                    break
+            else:
                 return None
-            new_via = seeds.pop()
-            rows = []
+            rows.clear()
             stalled = 0
             best_w = -np.inf
-        via = np.clip(new_via, via_lo, via_hi)
+        via = new_via
         worst, cap_i, mc, tau = run(via)
         if worst >= 0.0:
             return accept(via, mc)
@@ -501,3 +564,50 @@ def _kept_angles(model, side, q, angles, S) -> list[float]:
         if len(r):
             out.append(float(a))
     return out
+
+
+class RequirementChecker:
+    """The clearance rule of :func:`plan_arm_path` as a per-posture test (e.g. another planner's
+    state validity checker): capsule ``i`` at posture ``q`` must keep
+    ``max(0, min(clearance_m, base_i - step / 2 + approach_slope * d_i))``, ``d_i`` its witness
+    point's displacement from the start (or goal) posture, ``base_i`` as the planner's
+    (docs/planning.md#the-requirement). Every point of a path the planner returns keeps it.
+
+    ``RequirementChecker(model, side, shoulder2world, q_start, q_goal, obstacles, params=None)``;
+    ``slack(q)`` gives the (3,) clearance minus requirement, ``valid(q)`` whether all are >= 0.
+    """
+
+    def __init__(self, model, side, shoulder2world, q_start, q_goal, obstacles, params: PlannerParams | None = None):
+        if not isinstance(model, BodyModel):
+            raise TypeError(f"model must be an eyehand BodyModel, got {model!r}")
+        check_choice("side", side, ("right", "left"))
+        sh2w = check_rigid_transform("shoulder2world", shoulder2world)
+        q0 = check_finite_array("q_start", q_start, (7,))
+        qg = check_finite_array("q_goal", q_goal, (7,))
+        if not isinstance(obstacles, Obstacles):
+            raise TypeError(f"obstacles must be an eyehand.collision.Obstacles, got {obstacles!r}")
+        p = PlannerParams() if params is None else params
+        if not isinstance(p, PlannerParams):
+            raise TypeError(f"params must be a PlannerParams, got {params!r}")
+        pb = _Problem(model, side, sh2w, obstacles, p)
+        P0, P1, _ = pb.capsules(np.stack([q0, qg]))
+        ends = pb.clearance(P0, P1)
+        self._pb = pb
+        self._ends = (pb.base(ends[0]), pb.base(ends[1]), P0[0], P1[0], P0[1], P1[1])
+        self._out = np.empty(3)
+
+    def slack(self, q) -> np.ndarray:
+        """(3,) clearance minus requirement of the arm's capsules at posture ``q`` (7,), m."""
+        q = check_finite_array("q", q, (7,))
+        pb = self._pb
+        if pb.empty:
+            return np.full(3, np.inf)
+        posture_slack(
+            q, pb.origins, pb.axes, pb.S, pb.frame, pb.c0, pb.c1, pb.R, *pb.oargs, pb.c, pb.half,
+            pb.p.approach_slope, *self._ends, pb.cap, self._out,
+        )  # fmt: skip
+        return self._out.copy()
+
+    def valid(self, q) -> bool:
+        """Every capsule keeps the requirement at posture ``q``."""
+        return bool(np.all(self.slack(q) >= 0.0))

@@ -40,6 +40,8 @@ GLASS_HEIGHT_M = 0.15
 PALM_FRACTION = 0.45  # palm centre along the hand from the wrist (BehaviourParams.palm_offset_fraction)
 PALM_REACHED_M = 0.01
 SIDE: Side = "right"
+CLUTTER_DRAWS = 8  # clutter draws per glass place before the place is dropped
+BOX_HEIGHT_M = (0.025, 0.05)  # low enough that the reaching forearm passes over it at the goal
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,12 +64,16 @@ class Problem:
 @dataclass(frozen=True, eq=False)
 class ProblemSet:
     """``problems`` (list of Problem), ``dropped`` (goals in collision for every swivel), ``redrawn``
-    (glass places whose palm could not reach the glass), ``seed``."""
+    (glass places whose palm could not reach the glass or clutter on the resting hand), ``seed``,
+    ``dropped_by_kind`` (kind: count), ``clutter_redrawn`` (clutter draws that left every goal
+    posture in collision and were drawn again for the same glass)."""
 
     problems: list
     dropped: int
     redrawn: int
     seed: int
+    dropped_by_kind: dict = field(default_factory=dict)
+    clutter_redrawn: int = 0
 
     def __len__(self) -> int:
         return len(self.problems)
@@ -141,8 +147,8 @@ def _scene(kind: str, rng: np.random.Generator, glass_xy: np.ndarray, hand_xy: n
                     placed.append(xy)
                     break
     elif kind == "box":
-        w, d, h = rng.uniform(0.10, 0.22), rng.uniform(0.03, 0.06), rng.uniform(0.05, 0.10)
-        back = rng.uniform(0.05, 0.09) + GLASS_RADIUS_M + d / 2
+        w, d, h = rng.uniform(0.10, 0.22), rng.uniform(0.03, 0.05), rng.uniform(BOX_HEIGHT_M[0], BOX_HEIGHT_M[1])
+        back = rng.uniform(0.01, 0.05) + GLASS_RADIUS_M + d / 2
         xy = glass_xy - u * back + perp * rng.uniform(-0.03, 0.03)
         yaw = np.arctan2(u[0], u[1]) * -1.0
         R = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
@@ -172,10 +178,11 @@ def table_top_problems(n: int = 500, seed: int = 0, *, swivel_angles=DEFAULT_SWI
     hand_xy = np.asarray(arm_forward_kinematics(body.chain, body.q_start)[7][:3, 3])
     hand_xy = apply(body.sh2w, hand_xy)[:2]
     out: list[Problem] = []
-    dropped = redrawn = 0
+    dropped = redrawn = clutter_redrawn = 0
+    by_kind: dict[str, int] = {}
     i = 0
     while len(out) < n:
-        kind = KINDS[i % len(KINDS)]
+        kind = KINDS[len(out) % len(KINDS)]  # the kinds in turn over the kept problems
         i += 1
         if i > 50 * n:
             raise RuntimeError("could not generate the problems (too many redraws)")
@@ -184,19 +191,24 @@ def table_top_problems(n: int = 500, seed: int = 0, *, swivel_angles=DEFAULT_SWI
         q_goal, miss = body.solve_palm(g)
         if miss > PALM_REACHED_M:
             redrawn += 1
-            i -= 1
             continue
-        sc, gid = _scene(kind, rng, glass_xy, hand_xy)
-        obs = Obstacles.concatenate([Obstacles.from_scene(sc, exclude_ids=(gid,)), body.body_obstacles])
         cands = np.vstack([q_goal[None], swivel_goals(body.model, SIDE, q_goal, swivel_angles)])
         P0, P1, R = arm_capsules(body.model, SIDE, body.sh2w, cands)
-        if not np.any(np.all(path_clearance(P0, P1, R, obs) >= 0.0, axis=1)):
+        Ps0, Ps1, Rs = arm_capsules(body.model, SIDE, body.sh2w, body.q_start[None])
+        found = None
+        for _ in range(CLUTTER_DRAWS):  # the clutter is redrawn for this glass before it is dropped
+            sc, gid = _scene(kind, rng, glass_xy, hand_xy)
+            obs = Obstacles.concatenate([Obstacles.from_scene(sc, exclude_ids=(gid,)), body.body_obstacles])
+            if np.any(path_clearance(Ps0, Ps1, Rs, obs) < 0.0):  # clutter on the resting hand
+                continue
+            if np.any(np.all(path_clearance(P0, P1, R, obs) >= 0.0, axis=1)):
+                found = (sc, gid, obs)
+                break
+            clutter_redrawn += 1
+        if found is None:
             dropped += 1
+            by_kind[kind] = by_kind.get(kind, 0) + 1
             continue
-        P0, P1, R = arm_capsules(body.model, SIDE, body.sh2w, body.q_start[None])
-        if np.any(path_clearance(P0, P1, R, obs) < 0.0):  # clutter on the resting hand: redraw
-            redrawn += 1
-            i -= 1
-            continue
+        sc, gid, obs = found
         out.append(Problem(len(out), kind, body.model, SIDE, body.sh2w, body.q_start, q_goal, obs, sc, gid, g))
-    return ProblemSet(out, dropped, redrawn, seed)
+    return ProblemSet(out, dropped, redrawn, seed, by_kind, clutter_redrawn)
