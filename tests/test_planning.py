@@ -75,6 +75,7 @@ def test_via_around_a_box_keeps_the_margin(arm):
     p = PlannerParams(max_iterations=80)
     r = plan_arm_path(m, "right", sh, q0, qg, obs, p)
     assert r.status == "via", r
+    assert r.margin_m == p.clearance_m  # found at the full margin
     clr = _dense_clearance(m, sh, r.trajectory(1.0), obs, n=2001)
     tau = np.linspace(0.0, 1.0, 2001)
     middle = (tau >= 0.4) & (tau <= 0.6)
@@ -145,3 +146,68 @@ def test_start_resting_on_the_table_with_the_default_margin(arm):
     assert clr[900:1100].min() >= r.margin_m - 1e-9  # the margin kept, mid-movement
     strict = plan_arm_path(m, "right", sh, q0, qg, obs, PlannerParams(relaxed_fractions=()))
     assert strict.status == "no_path" and strict.margin_m == p.clearance_m
+
+
+@pytest.fixture(scope="module")
+def bench_problems():
+    from eyehand.planning.problems import table_top_problems
+
+    return table_top_problems(12, 3)
+
+
+def test_problem_generator_balances_the_kinds(bench_problems):
+    ps = bench_problems
+    kinds = [p.kind for p in ps]
+    assert all(kinds.count(k) == 4 for k in ("bottles", "box", "shelf"))
+    assert ps.dropped == sum(ps.dropped_by_kind.values())
+    for p in ps:  # the start is clear and the goal posture does not penetrate (or a swivel of it)
+        P0, P1, R = arm_capsules(p.model, p.side, p.shoulder2world, p.q_start)
+        assert path_clearance(P0, P1, R, p.obstacles).min() >= 0.0
+
+
+def test_requirement_checker_bounds_and_ends(bench_problems):
+    from eyehand.planning import RequirementChecker
+
+    p = bench_problems[0]
+    c = PlannerParams().clearance_m
+    ck = RequirementChecker(p.model, p.side, p.shoulder2world, p.q_start, p.q_goal, p.obstacles)
+    assert ck.valid(p.q_start) and ck.valid(p.q_goal)  # the end postures keep their own allowance
+    chain = p.model.arm_chain(p.side)
+    rng = np.random.default_rng(0)
+    for _ in range(50):  # 0 <= requirement <= margin, against the independent clearance query
+        q = rng.uniform(chain.lower, chain.upper)
+        clr = path_clearance(*arm_capsules(p.model, p.side, p.shoulder2world, q), p.obstacles)[0]
+        s = ck.slack(q)
+        near = clr < 0.12  # the checker's clearance is exact up to its cap (the margin plus 8 steps)
+        assert np.all(s[near] <= clr[near] + 1e-9) and np.all(s[near] >= clr[near] - c - 1e-9)
+    with pytest.raises(ValueError, match="q"):
+        ck.slack(np.full(7, np.nan))
+
+
+def test_every_point_of_a_plan_keeps_the_checkers_rule(bench_problems):
+    """The rule the benchmark gives OMPL is the one eyehand's paths keep, at every point."""
+    from dataclasses import replace
+
+    from eyehand.planning import RequirementChecker
+
+    p0 = PlannerParams()
+    n_ok = 0
+    for p in bench_problems:
+        r = plan_arm_path(p.model, p.side, p.shoulder2world, p.q_start, p.q_goal, p.obstacles)
+        if not r.ok:
+            continue
+        n_ok += 1
+        f = r.margin_m / p0.clearance_m
+        prm = p0 if f == 1.0 else replace(p0, clearance_m=r.margin_m, approach_slope=f * p0.approach_slope)
+        ck = RequirementChecker(p.model, p.side, p.shoulder2world, p.q_start, r.goal, p.obstacles, prm)
+        Q = r.trajectory(1.0).position(np.linspace(0.0, 1.0, 801))
+        assert min(float(ck.slack(q).min()) for q in Q) >= 0.0, p.index
+    assert n_ok >= 10
+
+
+def test_relaxed_fractions_validated():
+    with pytest.raises(ValueError, match="relaxed_fractions"):
+        PlannerParams(relaxed_fractions=(0.5, 0.7))
+    with pytest.raises(ValueError, match="relaxed_fractions"):
+        PlannerParams(relaxed_fractions=(1.5,))
+    assert PlannerParams(relaxed_fractions=()).relaxed_fractions == ()

@@ -9,11 +9,17 @@ postures and the same collision checker (``eyehand.collision``, the same obstacl
 - ``eyehand``: ``plan_arm_path`` with the default ``PlannerParams`` (margin 3 cm), executed as its
   ``ArmPath.trajectory`` over ``DURATION_S``;
 - ``ompl``: ``RealVectorStateSpace(7)`` with the arm's joint limits, a Python validity checker
-  calling the same capsule clearance (a state is valid when each capsule keeps the margin, or its
-  own clearance at the start or goal if that is smaller: the same allowance eyehand's ramps give
-  near the ends), RRT-Connect with a ``OMPL_TIME_LIMIT_S`` limit, then ``simplifySolution``
-  (shortcutting and smoothing). Its waypoint path is executed over the same duration: arc length
-  in joint space mapped through the minimum-jerk progress ``s(t / T)`` (rest to rest).
+  :class:`eyehand.planning.RequirementChecker` on the same capsule clearance: a state is valid when
+  each capsule keeps ``max(0, min(margin, base - step / 2 + slope * d))``, the rule every point of
+  an eyehand path keeps (its own end allowance where it is closer than the margin, growing with
+  the distance moved from the start or goal); RRT-Connect with a ``OMPL_TIME_LIMIT_S`` limit, then
+  ``simplifySolution`` (shortcutting and smoothing). OMPL checks the motions between its states at
+  its default resolution (1% of the space's extent). Its waypoint path is executed over the same
+  duration: arc length in joint space mapped through the minimum-jerk progress ``s(t / T)``.
+
+eyehand's relaxed passes (``PlannerParams.relaxed_fractions``) may return a path with a smaller
+margin where the full one finds nothing; ``margins`` counts the returned paths by the margin kept
+and ``eyehand_full_margin_where_ompl_succeeded`` gives the share at the full margin.
 
 Each plan is timed alone (``time.perf_counter``). ``success_rate``: a path was returned;
 ``collision_free_rate``: of all problems, a returned path whose executed trajectory keeps every arm
@@ -75,7 +81,10 @@ def _eyehand(problems) -> tuple[dict, list]:
 
     for p0 in problems[:6]:  # compile (or load the cache) outside the timings
         plan_arm_path(p0.model, p0.side, p0.shoulder2world, p0.q_start, p0.q_goal, p0.obstacles)
-    times, ok, free, lengths, jerks, per = [], [], [], [], [], []
+    from eyehand.planning import PlannerParams
+
+    r_margin = PlannerParams().clearance_m
+    times, ok, free, lengths, jerks, per, full = [], [], [], [], [], [], []
     statuses: dict[str, int] = {}
     margins: dict[str, int] = {}
     for p in problems:
@@ -98,9 +107,11 @@ def _eyehand(problems) -> tuple[dict, list]:
             lengths.append(np.nan)
             jerks.append(np.nan)
         per.append(bool(free[-1]))
+        full.append(bool(free[-1]) and r.margin_m == r_margin)
     out = _summary(times, ok, free, lengths, jerks)
     out["statuses"] = statuses
     out["margins"] = margins  # the margin kept by the returned paths (the full one, or a relaxed pass)
+    out["full_margin"] = full
     return out, per
 
 
@@ -220,6 +231,11 @@ def run(n_problems: int = 500, seed: int = 0, planners=PLANNERS, n_targets: int 
     if "eyehand" in per and "ompl" in per:
         both = [a for a, b in zip(per["eyehand"], per["ompl"]) if b]
         out["eyehand_free_where_ompl_succeeded"] = float(np.mean(both)) if both else None
+        fm = out["planners"]["eyehand"].pop("full_margin")
+        both_full = [a for a, b in zip(fm, per["ompl"]) if b]
+        out["eyehand_full_margin_where_ompl_succeeded"] = float(np.mean(both_full)) if both_full else None
+        out["ompl_failed_eyehand_succeeded"] = int(sum(a and not b for a, b in zip(per["eyehand"], per["ompl"])))
+    out["planners"].get("eyehand", {}).pop("full_margin", None)
     return out
 
 
@@ -247,5 +263,7 @@ def format_table(res: dict) -> str:
     if res.get("eyehand_free_where_ompl_succeeded") is not None:
         rows.append(
             f"  eyehand collision-free where OMPL succeeded: {100 * res['eyehand_free_where_ompl_succeeded']:.1f}%"
+            f" (at the full margin: {100 * res['eyehand_full_margin_where_ompl_succeeded']:.1f}%); eyehand found a"
+            f" path where OMPL did not: {res['ompl_failed_eyehand_succeeded']}"
         )
     return "\n".join(rows)

@@ -161,6 +161,25 @@ def clearance_subset(
 
 
 @numba.njit(cache=True, nogil=True)
+def posture_clearances(
+    Q, origins, axes, S, frame, c0, c1, R,
+    kind, w2o, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo, cap, P0, P1, out,
+):  # fmt: skip
+    """The arm capsules ``P0``, ``P1`` (k, 3, 3) at the postures ``Q`` (k, 7) and their clearance
+    ``out`` (k, 3) to the obstacles, capped at ``cap``."""
+    T = np.empty((8, 4, 4))
+    for k in range(Q.shape[0]):
+        arm_fk_kernel(origins, axes, Q[k], T)
+        _capsules(T, S, frame, c0, c1, P0[k], P1[k])
+        for i in range(3):
+            d, _ = capsule_clearance_one(
+                P0[k, i, 0], P0[k, i, 1], P0[k, i, 2], P1[k, i, 0], P1[k, i, 1], P1[k, i, 2], R[i],
+                kind, w2o, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo, cap,
+            )  # fmt: skip
+            out[k, i] = d
+
+
+@numba.njit(cache=True, nogil=True)
 def posture_slack(
     q, origins, axes, S, frame, c0, c1, R,
     kind, w2o, params, centre, bound, tri_start, tri_count, triangles, tri_sphere, pseudo,
@@ -336,7 +355,7 @@ def evaluate_path(
                 for j in range(7):
                     q_worst[j] = q[j]
             if sl < 0.0:
-                s += step
+                s += step - sl if early else step  # (a failed candidate only needs its depth roughly)
             elif early and worst < 0.0:
                 break  # past the violated stretch
             elif req < c_s:
@@ -534,6 +553,7 @@ __all__ = [
     "capsule_clearance_one",
     "capsule_levers",
     "clearance_subset",
+    "posture_clearances",
     "posture_slack",
     "evaluate_path",
     "least_norm_step",

@@ -32,27 +32,28 @@ class PlannerParams:
         the obstacles has moved from there (default 0.5): an arm resting on the table must leave
         it at least that steeply, a hand at the glass arrive so (docs/planning.md#the-requirement).
     max_iterations : int
-        Candidate paths evaluated at most (the straight ones included), default 60.
+        Candidate paths evaluated at most per pass (the straight ones included), default 120.
     time_budget_s : float or None
         Wall-clock budget of one plan, s (default None: the iteration budget alone bounds it).
     swivel_angles : tuple of float
         Elbow swivel angles tried, in order, for a goal posture in collision (rad).
     clearance_weight : float
         Cost of a candidate = ``|via|`` (rad) ``- clearance_weight * min(clearance, 2 clearance_m)``;
-        rad per m (default 2: 1 cm of extra clearance is worth 0.02 rad less bounce).
+        rad per m (default 2: 1 cm of extra clearance is worth 0.02 rad less bounce). Kept for
+        compatibility: the search returns its first clear bounce, so nothing is compared now.
     max_step_rad : float
         Largest change of the bounce per push iteration, rad (default 0.6).
     relaxed_fractions : tuple of float
         When no path keeps ``clearance_m``, the search is run again with the margin and the
         ``approach_slope`` times each of these in turn (default ``(0.5, 0.25)``: 1.5 cm and 0.25,
-        then 7.5 mm and 0.125); each pass has its own ``max_iterations``. The margin a returned path keeps is ``ArmPath.margin_m``. ``()``: the
-        full margin only.
+        then 7.5 mm and 0.125); each pass has its own ``max_iterations``. The margin a returned
+        path keeps is ``ArmPath.margin_m``. ``()``: the full margin only.
     """
 
     clearance_m: float = 0.03
     step_fraction: float = 0.5
     approach_slope: float = 0.5
-    max_iterations: int = 60
+    max_iterations: int = 120
     time_budget_s: float | None = None
     swivel_angles: tuple = DEFAULT_SWIVEL_ANGLES
     clearance_weight: float = 2.0

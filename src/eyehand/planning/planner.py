@@ -24,12 +24,21 @@ from ..motion import Trajectory, ViaTrajectory, quintic_coefficients
 from ..motion.via import BUMP_MAX_ACCEL
 from ..types import Side
 from ..validate import check_choice, check_finite_array, check_positive, check_rigid_transform
-from .kernel import bump_value, capsule_levers, evaluate_path, least_norm_step, posture_slack, push_directions
+from .kernel import (
+    bump_value,
+    capsule_levers,
+    evaluate_path,
+    least_norm_step,
+    posture_clearances,
+    posture_slack,
+    push_directions,
+)
 from .params import PlannerParams
 from .sampling import GRID, lever_arms
 from .swivel import swivel_goals
 
 STATUSES = ("straight", "via", "goal_in_collision", "no_path")
+MANY_OBSTACLES = 32  # above this many, those out of the arm's reach are dropped first
 CAP_STEPS = 8  # clearance is computed exactly up to the margin plus this many steps (skips beyond)
 EARLY_EXIT = True  # a failed candidate is checked only up to the end of its first violated stretch
 MIN_BUMP = 0.05  # a sample this near an end is pushed as if the bounce moved it this much
@@ -146,11 +155,11 @@ class _Problem:
         self.c_s = self.c + self.half  # sample-level requirement: the continuous path keeps c
         self.cap = self.c_s + CAP_STEPS * self.step
         self.L = _lever_arms(model, side)
-        self.origins, self.axes, self.frame, self.c0, self.c1, self.R, self.Lc = _geometry(model, side)
+        self.origins, self.axes, self.frame, self.c0, self.c1, self.R, self.Lc, _, _ = _geometry(model, side)
         self.D = np.empty((3, GRID + 1))
         self.S = np.ascontiguousarray(sh2w)
         self.model, self.side = model, side
-        if len(obstacles):  # obstacles beyond the arm's reach (and the cap) never matter
+        if len(obstacles) > MANY_OBSTACLES:  # obstacles beyond the arm's reach (and the cap) never matter
             reach = float(self.L[0]) + 0.1 + self.cap
             d = np.linalg.norm(obstacles.centre - sh2w[:3, 3], axis=1) - obstacles.bound
             if np.any(d > reach):
@@ -177,6 +186,21 @@ class _Problem:
 
     def capsules(self, Q: np.ndarray):
         return arm_capsules(self.model, self.side, self.S, Q)
+
+    def end_clearances(self, Q: np.ndarray):
+        """``(P0, P1, clearance)`` of the arm capsules at the postures ``Q`` (k, 7) (capped)."""
+        k = len(Q)
+        P0, P1, out = np.empty((k, 3, 3)), np.empty((k, 3, 3)), np.empty((k, 3))
+        self.n_checks += k
+        if self.empty:
+            P0[:], P1[:], _ = self.capsules(Q)
+            out[:] = np.inf
+            return P0, P1, out
+        posture_clearances(
+            np.ascontiguousarray(Q), self.origins, self.axes, self.S, self.frame, self.c0, self.c1, self.R,
+            *self.oargs, self.cap, P0, P1, out,
+        )  # fmt: skip
+        return P0, P1, out
 
     def clearance(self, P0, P1) -> np.ndarray:
         """(k, 3) clearance of the capsules P0, P1 (k, 3, 3)."""
@@ -238,7 +262,7 @@ def _geometry(model: BodyModel, side: Side) -> tuple:
     if G is None or G[0] is not model:
         chain, frame, c0, c1, R = arm_capsule_geometry(model, side)
         Lc = capsule_levers(chain.origins, frame, c0, c1)
-        G = (model, (chain.origins, chain.axes, frame, c0, c1, R, Lc))
+        G = (model, (chain.origins, chain.axes, frame, c0, c1, R, Lc, chain.lower, chain.upper))
         _GEOMETRY[key] = G
     return G[1]
 
@@ -258,7 +282,6 @@ def _lever_arms(model: BodyModel, side: Side) -> np.ndarray:
 
 _DEFAULT_PARAMS = PlannerParams()
 REFINE: tuple = ()
-KEEP_STRAIGHT_ROW = False
 LIFT_SEEDS = np.array(
     [  # the arm lifted clear first: elbow flexed, upper arm abducted (the elbow out), wrist flexed
         [-0.3, 0.5, 0.0, 1.0, 0.0, 0.0, 0.2],
@@ -269,7 +292,12 @@ LIFT_SEEDS = np.array(
         [-0.5, 0.8, 0.0, 0.6, 0.0, 0.0, 0.2],
     ]
 )
-PRIOR = np.array([0.0, 0.1, 0.0, 0.6, 0.0, 0.0, 0.15])
+PRIORS = np.array(
+    [  # the usual bounces (rad, chain order), tried in turn before the pushes
+        [0.0, 0.1, 0.0, 0.6, 0.0, 0.0, 0.15],
+        [-0.1, 0.1, 0.0, 0.45, 0.0, 0.0, 0.1],
+    ]
+)
 REQUESTED_SHARE = 0.5  # part of the candidate budget the requested goal's bounce may use
 
 
@@ -334,8 +362,7 @@ def plan_arm_path(
         raise ValueError("duration is required when the start moves (velocity or acceleration non-zero)")
     if rng is not None and not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng must be a numpy.random.Generator or None, got {rng!r}")
-    chain = model.arm_chain(side)
-    lo, hi = chain.lower, chain.upper
+    lo, hi = _geometry(model, side)[7:]
     if np.any(qg_req < lo - 1e-9) or np.any(qg_req > hi + 1e-9):
         raise ValueError(f"q_goal must be inside the arm's joint limits, got {qg_req!r}")
     deadline = None if p.time_budget_s is None else t_begin + p.time_budget_s
@@ -383,8 +410,7 @@ def _plan_once(model, side, sh2w, q0, qg_req, obstacles, p, v0, a0, T, lo, hi, d
         return pb.iterations >= p.max_iterations or (deadline is not None and time.perf_counter() > deadline)
 
     # the start and the requested goal postures
-    P0, P1, _ = pb.capsules(np.stack([q0, qg_req]))
-    ends = pb.clearance(P0, P1)
+    P0, P1, ends = pb.end_clearances(np.stack([q0, qg_req]))
     a = ends[0]
     base_a = pb.base(a)
     goals = []  # (goal, swivel angle, end data for the kernel)
@@ -420,8 +446,7 @@ def _plan_once(model, side, sh2w, q0, qg_req, obstacles, p, v0, a0, T, lo, hi, d
         S_ = swivel_goals(model, side, qg_req, angles)
         kept = _kept_angles(model, side, qg_req, angles, S_)
         if len(S_):
-            Q0, Q1, _ = pb.capsules(S_)
-            CS = pb.clearance(Q0, Q1)
+            Q0, Q1, CS = pb.end_clearances(S_)
             for qs, ang, cs, s0, s1 in zip(S_, kept, CS, Q0, Q1):
                 if np.all(cs >= 0.0):
                     goals.append((qs, ang, (a, cs, base_a, pb.base(cs), P0[0], P1[0], s0, s1), cs))
@@ -514,13 +539,17 @@ def _bounce(pb: _Problem, p: PlannerParams, q0, goal, b, a, share, out_of_budget
 
     worst, cap_i, mc, tau = first
     via = zero
-    if PRIOR is not None:  # the usual bounce first: the elbow flexes, the hand rises off the table
-        if KEEP_STRAIGHT_ROW:
-            add_row(cap_i, tau, worst, via)
-        via = np.clip(PRIOR, via_lo, via_hi)
-        worst, cap_i, mc, tau = run(via)
-        if worst >= 0.0:
-            return accept(via, mc)
+    best = None
+    for prior in PRIORS:  # the usual bounces first: the elbow flexes, the hand rises off the table
+        v = np.clip(prior, via_lo, via_hi)
+        ev = run(v)
+        if ev[0] >= 0.0:
+            return accept(v, ev[2])
+        if best is None or ev[0] > best[0][0]:
+            best = (ev, v, pb.q_worst.copy())
+    if best is not None:  # the pushes go on from the best of them
+        (worst, cap_i, mc, tau), via, qw = best
+        pb.q_worst[:] = qw
     best_w = worst
     stalled = 0
     while not out_of_budget() and pb.iterations < limit:
@@ -590,8 +619,7 @@ class RequirementChecker:
         if not isinstance(p, PlannerParams):
             raise TypeError(f"params must be a PlannerParams, got {params!r}")
         pb = _Problem(model, side, sh2w, obstacles, p)
-        P0, P1, _ = pb.capsules(np.stack([q0, qg]))
-        ends = pb.clearance(P0, P1)
+        P0, P1, ends = pb.end_clearances(np.stack([q0, qg]))
         self._pb = pb
         self._ends = (pb.base(ends[0]), pb.base(ends[1]), P0[0], P1[0], P0[1], P1[1])
         self._out = np.empty(3)
