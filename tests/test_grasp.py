@@ -139,7 +139,9 @@ def test_bar_drink_ends_on_the_table_and_bob_sees_it_move():
     place = alice.requests[-1].place
     assert np.linalg.norm(base_of(w, "glass") - place) < 0.01
     moved = [t for t, k, n in bob.events if k == "moved" and n == "glass"]
-    assert moved and all(2.0 < t < 8.0 for t in moved)  # while it was in alice's hand
+    picked = next(t for t, ph in alice.requests[0].timeline if ph.value == "lift")
+    put = alice.requests[-1].ended_at
+    assert moved and all(picked < t <= put + 0.5 for t in moved), (picked, put, moved)  # while in alice's hand
     truth = w.event_truth.summary()
     assert truth["counts"]["moved"]["false"] == 0 and truth["counts"]["moved"]["true"] > 0  # true moved events
 
@@ -149,12 +151,17 @@ def test_two_agents_one_glass_one_holds_the_other_ends_taken():
     w = build_world(data, record=False)
     while w.time < duration(data):
         w.step()
-    alice, carol = w.agent("alice"), w.agent("carol")
-    assert alice.requests[-1].status.value == "held"
-    c = carol.requests[-1]
+    agents = {n: w.agent(n) for n in ("alice", "carol")}
+    held = [n for n, a in agents.items() if a.requests[-1].status.value == "held"]
+    assert len(held) == 1, {n: a.requests[-1].status for n, a in agents.items()}  # one glass, one holder
+    holder = held[0]
+    other = agents["carol" if holder == "alice" else "alice"]
+    c = other.requests[-1]
     assert c.status.value == "taken" and "taken" in c.notes
     assert c.phases()[-2:] == ["retract", "done"]
-    assert w.holder_of("glass") == ("alice", "right") and carol.holding("right") is None
+    assert w.holder_of("glass")[0] == holder and other.holding("right") is None and other.holding("left") is None
+    # the scene's [expect] block names the same holder
+    assert data["expect"][holder]["status"] == "held"
 
 
 def test_bar_taken_barman_really_takes_the_glass():

@@ -12,7 +12,8 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from eyehand import World
-from eyehand.behaviour.grasp import object_half_width, true_grasp_point
+from eyehand.behaviour.grasp import object_half_width, palm_aim, true_grasp_point
+from eyehand.world.agent import GOAL_LIFT_STEP_M
 from eyehand.scenarios import ScenarioError, build_world, duration, load
 
 TABLE_TOP_Z = 0.72  # the bar table: extents (1.0, 0.7, 0.04) centred at z = 0.70
@@ -155,10 +156,23 @@ def test_user_mesh_is_reached_within_1cm(in_elsewhere, name):
     data = load(str(in_elsewhere / "scenarios" / f"{name}.toml"))
     w = build_world(data, record=False)
     w.run(duration(data))
-    r = w.agent("alice").requests[-1]
+    a = w.agent("alice")
+    r = a.requests[-1]
     assert r.status.value == "reached", (name, r.phases())
     assert r.phases() == ["look", "visual_reach", "correction", "done"]
-    assert r.final_error < 0.01, (name, r.final_error)
+    _assert_at_the_grasp(w, a, r, name)
+
+
+def _assert_at_the_grasp(w, a, r, name):
+    """Within 1 cm of where the palm grasps, horizontally; vertically no lower, and no higher than
+    the aim must rise for the hand (a capsule) to clear the table under a flat object."""
+    obj = _thing(w) if "thing" in [o.name for o in w.scene.objects] else w.scene.by_name(r.target)
+    sh = a.shoulder_in_world(r.hand)
+    g = palm_aim(true_grasp_point(obj, w.scene.pose(obj.object_id), sh), sh, a.grasp_standoff)
+    d = a.hand_point_in_world(r.hand) - g
+    lift = max(0.0, a.hand_radius_m + 0.004 - (g[2] - TABLE_TOP_Z))  # the hand's underside on the top
+    assert np.hypot(d[0], d[1]) < 0.01, (name, d)
+    assert -0.01 < d[2] < lift + GOAL_LIFT_STEP_M + 0.01, (name, d, lift)
 
 
 def _shoulder_and_grasp(w):
@@ -343,5 +357,6 @@ def test_torus_reached_from_memory(in_elsewhere):
     w.run(duration(data))
     r = w.agent("alice").requests[-1]
     assert r.phases() == data["expect"]["alice"]["phases"]  # memory_reach, visual_reach, ...
-    assert r.status.value == "reached" and r.final_error < 0.01
+    assert r.status.value == "reached"
+    _assert_at_the_grasp(w, w.agent("alice"), r, "torus")
     assert r.retarget_distance > 0.01  # the memory reach was inaccurate, as it should be

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from eyehand.behaviour.grasp import true_grasp_point
+from eyehand.behaviour.grasp import palm_aim, true_grasp_point
 from eyehand.cli import main
 from eyehand.scenarios import build_world, builtin_names, duration, load
 
@@ -77,8 +77,9 @@ def test_moved_and_seen_retargets_from_the_current_posture_to_the_new_place():
     glass = w.scene.by_name("glass")
     p = w.scene.pose(glass.object_id)[:3, 3]
     np.testing.assert_allclose(p, (-0.10, 0.58, 0.78))  # it really is at the new place
-    g = true_grasp_point(glass, w.scene.pose(glass.object_id), a.shoulder_in_world(r.hand))
-    assert np.linalg.norm(a.hand_point_in_world(r.hand) - g) < 0.01
+    sh = a.shoulder_in_world(r.hand)
+    g = palm_aim(true_grasp_point(glass, w.scene.pose(glass.object_id), sh), sh, a.grasp_standoff)
+    assert np.linalg.norm(a.hand_point_in_world(r.hand) - g) < 0.01  # the palm where the hand meets the glass
 
 
 def test_search_sweeps_90_each_side_with_active_attention():

@@ -61,7 +61,7 @@ from ..body import (
     posture,
     shoulder2world,
 )
-from ..collision import arm_capsules, capsule_clearance, capsule_distances, path_clearance
+from ..collision import arm_capsules, capsule_clearance, capsule_distances, closest_contacts, path_clearance
 from ..hearing import AuditoryObservation, HearingParams
 from ..memory.base import MemoryModel
 from ..motion import grip
@@ -76,6 +76,9 @@ from .motor import Motor
 from .supports import fit_seated
 
 CONTACT_TOLERANCE_M = 0.001  # an arm stops when it would go further than this into anything
+PUSH_OUT_STEPS = 4
+ARM_SEGMENT_LAST_JOINT = (2, 4, 6)  # upper arm moves with the shoulder joints, forearm + elbow, pronation; hand: all
+CONTACT_REPEAT_S = 0.25  # a touch that goes on (or comes back) within this is the same contact
 GOAL_LIFT_STEP_M, GOAL_LIFT_STEPS = 0.015, 8  # a goal posture in a known obstacle: aim up to 12 cm higher
 WRIST_GRID = np.array(  # (flexion, deviation) changes tried on an open-loop posture, smallest first
     sorted(
@@ -83,6 +86,7 @@ WRIST_GRID = np.array(  # (flexion, deviation) changes tried on an open-loop pos
         key=lambda fd: abs(fd[0]) + abs(fd[1]),
     )
 )
+HAND_PITCHES = tuple((True, float(p)) for p in np.radians([0.0, 25.0, 45.0]))  # a level or pitched-down hand
 LEAN_LIFT = np.array([0.0, 0.0, 0.03])  # a resting palm is lifted this much off the table for a lean
 NOISE_SCALES = np.array([1.0, 0.75, 0.5, 0.25, 0.0])  # a noisy command that collides is scaled down
 GOAL_SWIVELS_RAD = tuple(np.radians([20.0, -20.0, 40.0, -40.0, 60.0, -60.0, 80.0, -80.0]))
@@ -290,6 +294,8 @@ class Agent:
         self.followups: list[ReachRequest] = []  # a drink or put-down waiting for the pick-up under way
         self.events: list = []  # (time, kind, object_name) of non-body objects, for summary.json
         self.contacts: list[ContactEvent] = []  # where an arm stopped against something
+        self._last_touch: tuple[str, int, float] | None = None  # (segment, object, time) of the latest touch
+        self.arm_plans: list[tuple[float, str, str]] = []  # (time, side, planner status) of each arm movement
         self.body_ids: np.ndarray = np.zeros(0, dtype=np.int64)
         self.body_frames: np.ndarray = np.zeros(0, dtype=np.int64)
         self.head_id = 0
@@ -600,6 +606,11 @@ class Agent:
 
     # ------------------------------------------------------------------ geometry helpers
     @property
+    def hand_radius_m(self) -> float:
+        """The hand capsule's radius, m."""
+        return next(c.radius for c in self.model.capsules if c.segment == "hand_r")
+
+    @property
     def grasp_standoff(self) -> float:
         """How far the palm point stays off the surface it grasps, m: the hand is a straight rigid
         capsule in line with the forearm, so its far end (the fingers) meets the surface first; the
@@ -746,13 +757,15 @@ class Agent:
             return False
         E = st.eye2world
         p = E[:3, :3] @ obs.p_in_view() + E[:3, 3]
-        for other in self.world.agents.values():
-            if other is self:
+        hands = self.world.hand_segment_ids()
+        own = set(self.hand_ids)
+        table = st.percept.observations
+        for hid in table.ids[np.isin(table.ids, hands)]:  # the hands of other bodies in this look
+            if int(hid) in own:
                 continue
-            for hid in other.hand_ids:
-                h = st.percept.observations.get(hid)
-                if h is not None and float(np.linalg.norm(E[:3, :3] @ h.p_in_view() + E[:3, 3] - p)) < HELD_NEAR_M:
-                    return True
+            h = table.get(int(hid))
+            if h is not None and float(np.linalg.norm(E[:3, :3] @ h.p_in_view() + E[:3, 3] - p)) < HELD_NEAR_M:
+                return True
         return False
 
     @property
@@ -929,6 +942,7 @@ class Agent:
             status = motor.plan_arm(t, side, q7_goal, duration, st.q, shoulder2world=sh2w, obstacles=obstacles)
         if target_id is not None and status in ("goal_in_collision", "no_path"):
             motor.goal_status = "blocked"
+        self.arm_plans.append((float(t), side, status))
         return status
 
     def _solve_clear(self, aim: np.ndarray, F: np.ndarray, side: Side, model: str, corrector, target_id: int):
@@ -963,8 +977,12 @@ class Agent:
 
         for k in range(GOAL_LIFT_STEPS + 1):
             a = aim + np.array([0.0, 0.0, k * GOAL_LIFT_STEP_M])
-            for level in (False, True) if corrector is not None else (False,):
-                r = res if (k == 0 and not level) else motor.solve(a, F, side, model, corrector, level_hand=level)
+            for level, pitch in ((False, 0.0), *HAND_PITCHES) if corrector is not None else ((False, 0.0),):
+                r = (
+                    res
+                    if (k == 0 and not level)
+                    else motor.solve(a, F, side, model, corrector, level_hand=level, hand_pitch=pitch)
+                )
                 if r.q is None:
                     continue
                 q = first_clear(r)
@@ -996,8 +1014,13 @@ class Agent:
                 continue
             lo, hi = max(t_prev, traj.t0), t_next  # clear at lo (the guard held it there), touching at hi
             q_lo, c_lo = clearance(lo)
-            if c_lo.min() < -CONTACT_TOLERANCE_M:  # already touching there (the trunk moved it in): hold
-                hi = lo
+            if c_lo.min() < -CONTACT_TOLERANCE_M:  # already in (the trunk carried it there): give way
+                q_out = self._push_out(side, sh2w, q_lo, obs)
+                motor.stop_arm(lo, side, q_out)
+                st.q[chain.joint_indices] = q_out
+                forward_kinematics(self.model, st.q, st.root2world, out=st.frames2world)
+                st.eye2world = eye2world(self.model, st.frames2world)
+                continue
             for _ in range(8):
                 if hi - lo < 1e-4:
                     break
@@ -1016,11 +1039,41 @@ class Agent:
             k, j = np.unravel_index(int(np.argmin(D)), D.shape)
             seg = ARM_SEGMENTS[int(k)] + ("_r" if side == "right" else "_l")
             oid = int(obs.ids[int(j)])
-            ev = ContactEvent(float(lo), seg, oid, float(-c.min()), oid in set(self.memory.known_ids()))
-            self.contacts.append(ev)
-            self.world.notify_event(self.name, ev, self.world.name_of(oid))
+            last = self._last_touch
+            self._last_touch = (seg, oid, float(t_next))
+            if last is None or last[:2] != (seg, oid) or lo - last[2] > CONTACT_REPEAT_S:
+                ev = ContactEvent(float(lo), seg, oid, float(-c.min()), oid in set(self.memory.known_ids()))
+                self.contacts.append(ev)  # one event per touch, not one per tick it lasts
+                self.world.notify_event(self.name, ev, self.world.name_of(oid))
             forward_kinematics(self.model, st.q, st.root2world, out=st.frames2world)
             st.eye2world = eye2world(self.model, st.frames2world)
+
+    def _push_out(self, side: Side, sh2w: np.ndarray, q7: np.ndarray, obs) -> np.ndarray:
+        """The arm posture nearest ``q7`` whose capsules are out of the obstacles: a few least-norm
+        joint steps along the contact normals (``J^+`` of the penetrating points' way out)."""
+        chain = self.state.motor.chain(side)
+        q = q7.copy()
+        for _ in range(PUSH_OUT_STEPS):
+            P0, P1, R = arm_capsules(self.model, side, sh2w, q)
+            con = closest_contacts(P0.reshape(-1, 3), P1.reshape(-1, 3), R, obs)
+            bad = np.flatnonzero(con.distance < 0.0)
+            if len(bad) == 0:
+                break
+            frames = arm_forward_kinematics(chain, q)
+            rows, rhs = [], []
+            for i in bad:
+                p = apply(invert(sh2w), con.point_on_capsule[i])
+                n = sh2w[:3, :3].T @ con.normal[i]
+                J = np.zeros(7)
+                for k in range(int(ARM_SEGMENT_LAST_JOINT[i]) + 1):  # joints that move this segment
+                    axis = frames[k][:3, :3] @ chain.axes[k]
+                    origin = frames[k][:3, :3] @ chain.origins[k] + frames[k][:3, 3]
+                    J[k] = n @ np.cross(axis, p - origin)
+                rows.append(J)
+                rhs.append(-con.distance[i] + 0.002)
+            dq = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)[0]
+            q = np.clip(q + dq, chain.lower, chain.upper)
+        return q
 
     def _held_ids(self) -> tuple[int, ...]:
         """The objects this agent's hands hold (they move with the hands: not obstacles to them)."""
@@ -1142,25 +1195,25 @@ class Agent:
 
     def _stoop(self, g: np.ndarray, side: Side, t: float, res, status: str):
         """A grasp out of reach upright: the smallest trunk flexion of ``STOOP_DEG`` that brings it
-        within reach (planned with the arm); returns (solution, status, frames)."""
+        within reach (planned with the arm); returns (solution, status, frames, aim)."""
         st, motor = self.state, self.state.motor
         r = st.reach.request
         if status != "out_of_reach" or r is None or not r.grasps:
-            return res, status, st.frames2world
+            return res, status, st.frames2world, g
         i = self.model.index("spine_flexion")
         for deg in STOOP_DEG:
             q = st.q.copy()
             q[i] = np.radians(deg)
             F = forward_kinematics(self.model, q, st.root2world)
-            res2 = motor.solve(g, F, side, "visual", self.params.corrector)
-            s2 = motor.goal_status_of(res2, g, F, side)
+            res2, g2 = self._solve_clear(g, F, side, "visual", self.params.corrector, r.target_id)
+            s2 = motor.goal_status_of(res2, g2, F, side)
             if s2 == "reached":
                 lateral = float(q[self.model.index("spine_lateral")])
                 dist = float(np.linalg.norm(self.hand_point_in_world(side) - g))
                 motor.lean(t, lateral, st.q, flexion=float(np.radians(deg)), duration=motor.fitts(dist))
                 st.stooping = True
-                return res2, s2, F
-        return res, status, st.frames2world
+                return res2, s2, F, g2
+        return res, status, st.frames2world, g
 
     def _mouth_in_world(self) -> np.ndarray:
         """The mouth: below and in front of the eyes, in the head's frame."""
@@ -1298,7 +1351,7 @@ class Agent:
         F = self._planning_frames()
         res, aim = self._solve_clear(aim, F, side, "visual", self.params.corrector, object_id)
         status = motor.goal_status_of(res, aim, F, side)
-        res, status, F = self._stoop(aim, side, t, res, status)
+        res, status, F, aim = self._stoop(aim, side, t, res, status)
         motor.goal_surface = g
         motor.goal_in_world, motor.goal_status = aim, status
         dist = float(np.linalg.norm(self.hand_point_in_world(side) - aim))
@@ -1497,6 +1550,19 @@ class Agent:
             "memory_events": [[round(t, 6), k, n] for t, k, n in self.events],
             "renderings": int(self.state.n_renderings),
         }
+        if self.arm_plans:  # arm movements planned around obstacles: (time, side, the planner's status)
+            out["arm_plans"] = [[round(t, 6), side, status] for t, side, status in self.arm_plans]
+        if self.contacts:  # where an arm stopped against something
+            out["contacts"] = [
+                {
+                    "time": round(e.time, 6),
+                    "segment": e.segment,
+                    "object": self.world.name_of(e.object_id),
+                    "depth_m": round(e.depth_m, 5),
+                    "expected": e.expected,
+                }
+                for e in self.contacts
+            ]
         if self.heard:  # only agents that heard something carry the key
             out["heard"] = [
                 {

@@ -19,7 +19,9 @@ import numpy as np
 
 from ..collision import Obstacles
 
-NEAR_M = 1.6  # obstacles whose bounding sphere comes this close to the shoulder midpoint are considered
+NEAR_M = 1.2  # obstacles whose bounding sphere comes this close to the shoulder are considered (arm + hand < 0.9 m)
+NEAR_SLACK_M = 0.3  # a cached candidate set holds while the shoulder stays this close to where it was built
+MOVING_SLACK_M = 2.0  # room in the cached set for objects that move meanwhile (a walking body)
 
 
 @dataclass(frozen=True)
@@ -49,6 +51,7 @@ class WorldGeometry:
         self._all = Obstacles.empty()
         self._owner = np.zeros(0, dtype=object)  # agent name per obstacle, "" for objects
         self._slots = np.zeros(0, dtype=np.int64)
+        self._near_cache: dict[str, tuple] = {}  # agent -> (geometry version, place, candidate indices)
 
     def _refresh(self) -> Obstacles:
         sc = self.scene
@@ -65,14 +68,27 @@ class WorldGeometry:
 
     def near(self, p_in_world, agent_name: str, *, known_ids=None, exclude_ids=()) -> Obstacles:
         """Obstacles within ``NEAR_M`` of ``p_in_world`` that are not ``agent_name``'s own body nor in
-        ``exclude_ids``; with ``known_ids`` (a set), only those objects and other bodies."""
+        ``exclude_ids``; with ``known_ids`` (a set), only those objects and other bodies.
+
+        The candidates near a place are kept per agent until the geometry changes or the place
+        moves by more than ``NEAR_SLACK_M`` (a seated agent's shoulder stays put), with room for the
+        objects that move in the meantime (other bodies, a carried glass)."""
         allobs = self._refresh()
         if len(allobs) == 0:
             return allobs
-        d = np.linalg.norm(allobs.centre - np.asarray(p_in_world, dtype=float), axis=1) - allobs.bound
-        keep = (d < NEAR_M) & (self._owner != agent_name)
+        p = np.asarray(p_in_world, dtype=float)
+        hit = self._near_cache.get(agent_name)
+        if hit is None or hit[0] != self._geometry_version or np.linalg.norm(hit[1] - p) > NEAR_SLACK_M:
+            d = np.linalg.norm(allobs.centre - p, axis=1) - allobs.bound
+            idx = np.flatnonzero((d < NEAR_M + NEAR_SLACK_M + MOVING_SLACK_M) & (self._owner != agent_name))
+            hit = (self._geometry_version, p.copy(), idx)
+            self._near_cache[agent_name] = hit
+        idx = hit[2]
+        d = np.linalg.norm(allobs.centre[idx] - p, axis=1) - allobs.bound[idx]
+        keep = d < NEAR_M
+        ids = allobs.ids[idx]
         if exclude_ids:
-            keep &= ~np.isin(allobs.ids, np.fromiter(exclude_ids, dtype=np.int64))
+            keep &= ~np.isin(ids, np.fromiter(exclude_ids, dtype=np.int64))
         if known_ids is not None:
-            keep &= (self._owner != "") | np.isin(allobs.ids, np.fromiter(known_ids, dtype=np.int64))
-        return allobs.subset(keep)
+            keep &= (self._owner[idx] != "") | np.isin(ids, np.fromiter(known_ids, dtype=np.int64))
+        return allobs.subset(idx[keep])

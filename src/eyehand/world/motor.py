@@ -12,7 +12,7 @@ import numpy as np
 
 from ..behaviour.params import BehaviourParams
 from ..body import BodyModel, arm_forward_kinematics, shoulder2world
-from ..collision import Obstacles
+from ..collision import Obstacles, arm_capsules, path_clearance
 from ..motion import Trajectory, ViaTrajectory, fitts_duration
 from ..planning import PlannerParams, plan_arm_path
 from ..reach import ReachResult, solve_reach
@@ -21,6 +21,8 @@ from ..types import ArmModel, Corrector, Side
 
 LEAN_FLEXION_RAD = np.radians(10.0)  # a little forward flexion while leaning sideways
 PALM_REACHED_M = 0.01  # a plan whose palm lands this close to the goal reaches it
+LIFT_SIZES_M = (0.04, 0.07, 0.10, 0.14, 0.18)  # the last-resort bounce lifts the palm about this much
+LIFT_SAMPLES = 41
 TIGHT_CLEARANCE_M = 0.008  # the second try's margin: between a glass and the table, say
 
 
@@ -117,9 +119,49 @@ class Motor:
                 if path.ok:
                     traj = path.trajectory(duration, t0=t)
                     break
+            else:
+                lifted = self._lift_via(side, shoulder2world, q0, v0, a0, q7_goal, duration, t, obstacles)
+                if lifted is not None:
+                    traj, status = lifted, "via"
         self.arms[side] = traj
         self.arm_side = side
         return status
+
+    def _lift_via(self, side, sh2w, q0, v0, a0, q7_goal, duration, t, obstacles):
+        """The last resort before a direct movement: the bounce that lifts the hand (and pulls it
+        back a little) at mid-movement, ``J^T`` of an upward (and backward) push on the palm, in
+        growing sizes; the first whose path keeps every capsule out of the obstacles at
+        ``LIFT_SAMPLES`` samples (clearance >= the smallest of 0 and its two ends' own values: an arm
+        resting on the table, a goal touching the glass) wins. Returns the trajectory or None."""
+        chain = self.chain(side)
+        frames = arm_forward_kinematics(chain, q0)
+        palm = frames[7][:3, :3] @ np.asarray(self.params.palm_in_hand(self.model)) + frames[7][:3, 3]
+        J = np.zeros((3, 7))
+        for k in range(7):  # revolute joint k: axis in the shoulder frame through its origin
+            T = frames[k]
+            axis = T[:3, :3] @ chain.axes[k]
+            origin = T[:3, :3] @ chain.origins[k] + T[:3, 3]
+            J[:, k] = np.cross(axis, palm - origin)
+        up = sh2w[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+        back = -(palm - np.array([0.0, 0.0, palm[2]]))
+        back /= max(float(np.linalg.norm(back)), 1e-9)
+        taus = np.linspace(0.0, 1.0, LIFT_SAMPLES)
+        P0, P1, R = arm_capsules(self.model, side, sh2w, np.array([q0, q7_goal]))
+        # an arm resting on the table, or a goal touching the glass: no worse than its own ends
+        floor = min(float(path_clearance(P0, P1, R, obstacles).min()), 0.0)
+        for push in (up, up + 0.5 * back, up - 0.5 * back):
+            d = np.linalg.lstsq(J, push / np.linalg.norm(push), rcond=None)[0]  # joint rates per m of push
+            for lift in LIFT_SIZES_M:
+                via = np.clip(lift * d, -1.2, 1.2)
+                try:
+                    traj = ViaTrajectory(q0, q7_goal, duration, t0=t, velocity=v0, acceleration=a0, via=via)
+                except ValueError:
+                    continue
+                Q = np.clip(np.array([traj.position_at(t + s * duration) for s in taus]), chain.lower, chain.upper)
+                P0, P1, R = arm_capsules(self.model, side, sh2w, Q)
+                if path_clearance(P0, P1, R, obstacles).min() >= floor - 1e-4:
+                    return traj
+        return None
 
     def stop_arm(self, t: float, side: Side, q7: np.ndarray) -> None:
         """Hold the arm at ``q7`` from ``t`` (a contact stopped it) until its plan would have ended."""
@@ -141,6 +183,7 @@ class Motor:
         corrector: Corrector | None,
         *,
         level_hand: bool = False,
+        hand_pitch: float = 0.0,
     ) -> ReachResult:
         """Solve so that the palm point (not the wrist) lands on ``g_in_world``.
 
@@ -155,7 +198,7 @@ class Motor:
         f = g_sh / max(np.linalg.norm(g_sh), 1e-9)
         chain = self.chain(side)
         if level_hand and corrector is not None:
-            # the hand level, pointing along the horizontal approach (fingers clear of a table top):
+            # the hand level (or pitched down ``hand_pitch``), pointing along the horizontal approach:
             # hand axes x = the approach's right, y = up, z = back along it (the hand's long axis is -z)
             Rs = sh2w[:3, :3]
             fw = Rs @ f
@@ -164,8 +207,10 @@ class Motor:
             if n > 1e-9:
                 fw /= n
                 up = np.array([0.0, 0.0, 1.0])
+                fw = np.cos(hand_pitch) * fw - np.sin(hand_pitch) * up  # pitched down by hand_pitch
                 z = -fw
                 x = np.cross(up, z)
+                x /= np.linalg.norm(x)
                 R = Rs.T @ np.column_stack([x, np.cross(z, x), z])
                 f_sh = Rs.T @ fw
                 return solve_reach(
@@ -189,8 +234,11 @@ class Motor:
         ``PALM_REACHED_M`` of the goal, else ``out_of_reach`` (the solver judges the wrist target,
         and the palm-in-line-with-the-forearm fixed point may have no solution: a target low
         behind the shoulder), or the solver's own status when it is not about distance."""
-        if res.q is None or res.status in ("open_loop", "limited", "max_iterations"):
+        if res.q is None or res.status == "open_loop":
             return res.status
+        if res.status in ("limited", "max_iterations"):  # at a joint limit: reached if the palm got there anyway
+            miss = float(np.linalg.norm(self.palm_in_world(res.q, side, frames2world) - g_in_world))
+            return "reached" if miss <= PALM_REACHED_M else res.status
         miss = float(np.linalg.norm(self.palm_in_world(res.q, side, frames2world) - g_in_world))
         return "reached" if miss <= PALM_REACHED_M else "out_of_reach"
 

@@ -13,23 +13,31 @@ from ..body import BodyModel, capsules_in_world, forward_kinematics, seated_post
 from ..transforms import apply, heading2world
 
 FOREARM_REST_Y_FRACTION = 0.20  # where the table must be under the forearms: this fraction of height in front
+NEAR_OBJECTS_M = 2.0  # objects farther than this (centre, horizontally) cannot touch a resting arm
+EDGE_CLEARANCE_M = 0.015  # hands resting by the table's edge keep this clear of the objects on it
 REST_CLEARANCE_M = 0.08  # a resting arm keeps this clear of the objects on its table (a hand off the glass)
 REST_ROTATIONS_RAD = tuple(np.radians([20.0, 30.0, 10.0, 40.0, 0.0, 50.0, 60.0]))  # preferred first
 ARM_SEGMENTS = {s: (f"upper_arm_{s}", f"forearm_{s}", f"hand_{s}") for s in ("r", "l")}
 
 
-def _top_under(scene, points_xy: np.ndarray, z_lo: float, z_hi: float, exclude_owner=None):
-    """The highest top (z, name) among static objects whose world box covers every point (x, y)
-    and whose top lies in [z_lo, z_hi]; None if none."""
-    best = None
+def _boxes(scene) -> list:
+    """(lo, hi, name, centre) world bounding boxes of the static objects (not body segments)."""
+    out = []
     for obj in scene.objects:
-        if obj.owner is not None:
-            continue
-        V = scene.world_vertices(obj.object_id)
-        lo, hi = V.min(axis=0), V.max(axis=0)
+        if obj.owner is None:
+            V = scene.world_vertices(obj.object_id)
+            out.append((V.min(axis=0), V.max(axis=0), obj.name, V.mean(axis=0)))
+    return out
+
+
+def _top_under(boxes, points_xy: np.ndarray, z_lo: float, z_hi: float):
+    """The highest top (z, name) among the boxes that cover every point (x, y) and whose top lies
+    in [z_lo, z_hi]; None if none."""
+    best = None
+    for lo, hi, name, _ in boxes:
         inside = np.all((points_xy >= lo[:2]) & (points_xy <= hi[:2]))
         if inside and z_lo <= hi[2] <= z_hi and (best is None or hi[2] > best[0]):
-            best = (float(hi[2]), obj.name)
+            best = (float(hi[2]), name)
     return best
 
 
@@ -37,31 +45,37 @@ def fit_seated(scene, model: BodyModel, xy, heading: float):
     """``(q, root2world, seat_name, table_name)`` of a body seated at ``xy`` facing ``heading``
     (rad), fitted to the seat and table the scene has there (names None where none is found)."""
     d = model.dims
+    boxes = [b for b in _boxes(scene) if np.linalg.norm(b[3][:2] - np.asarray(xy, dtype=float)) < NEAR_OBJECTS_M + 1.0]
     body2world = heading2world((xy[0], xy[1], 0.0), heading)
     pelvis_xy = apply(body2world, np.zeros(3))[None, :2]
-    seat = _top_under(scene, pelvis_xy, 0.15 * model.height, d["hip_height"] - 0.01)
+    seat = _top_under(boxes, pelvis_xy, 0.15 * model.height, d["hip_height"] - 0.01)
     seat_top = None if seat is None else seat[0]
     q0, root_z = seated_posture(model, seat_top=seat_top)
     shoulder_z = root_z + d["shoulder_height"] - d["hip_height"]
     sx, fy = d["shoulder_half_width"], FOREARM_REST_Y_FRACTION * model.height
     rest_xy = np.array([apply(body2world, np.array([s * sx, fy, 0.0]))[:2] for s in (1.0, -1.0)])
-    table = _top_under(scene, rest_xy, root_z, shoulder_z)
+    table = _top_under(boxes, rest_xy, root_z, shoulder_z)
     q = q0
     root2world = heading2world((xy[0], xy[1], root_z), heading)
     if table is not None:
-        q = _clear_rest_on_table(scene, model, seat_top, table, root2world)
+        q = _clear_rest_on_table(scene, boxes, model, seat_top, table, root2world)
         if q is None:
             q, table = q0, None
     return q, root2world, (None if seat is None else seat[1]), (None if table is None else table[1])
 
 
-def _clear_rest_on_table(scene, model: BodyModel, seat_top, table, root2world):
+def _clear_rest_on_table(scene, boxes, model: BodyModel, seat_top, table, root2world):
     """Forearms on the table, each turned inward as little as keeps its arm ``REST_CLEARANCE_M``
     clear of what stands on the table (a glass where the hand would lie); None if the wrists would
     not lie over the table."""
     from ..collision import Obstacles, capsule_clearance  # the world layer's geometry queries
 
-    others = [o.object_id for o in scene.objects if o.owner is None and o.name != table[1]]
+    root = root2world[:3, 3]
+    others = [
+        scene.by_name(name).object_id
+        for _, _, name, c in boxes
+        if name != table[1] and np.linalg.norm(c[:2] - root[:2]) < NEAR_OBJECTS_M
+    ]
     obstacles = Obstacles.from_scene(scene, ids=others)
     caps = {s: [i for i, c in enumerate(model.capsules) if c.segment in ARM_SEGMENTS[s]] for s in ("r", "l")}
     # first choice: the hands on the table just past its near edge, elbows down by the trunk
@@ -74,8 +88,8 @@ def _clear_rest_on_table(scene, model: BodyModel, seat_top, table, root2world):
     mids = 0.5 * (P0[hands] + P1[hands])[:, :2]
     arm = caps["r"] + caps["l"]
     on_edge = abs(q[model.index("wrist_deviation_r")]) > 0.0
-    if on_edge and _top_under(scene, mids, table[0] - 1e-6, table[0] + 1e-6) is not None:
-        if len(obstacles) == 0 or capsule_clearance(P0[arm], P1[arm], R[arm], obstacles).min() >= REST_CLEARANCE_M:
+    if on_edge and _top_under(boxes, mids, table[0] - 1e-6, table[0] + 1e-6) is not None:
+        if len(obstacles) == 0 or capsule_clearance(P0[arm], P1[arm], R[arm], obstacles).min() >= EDGE_CLEARANCE_M:
             return q
     chosen = []
     for k, s in enumerate(("r", "l")):
@@ -84,7 +98,7 @@ def _clear_rest_on_table(scene, model: BodyModel, seat_top, table, root2world):
             q, _ = seated_posture(model, seat_top=seat_top, table_top=table[0], shoulder_rotation=r2)
             F = forward_kinematics(model, q, root2world)
             wrist = F[model.segments[f"hand_{s}"]][:2, 3][None]
-            if _top_under(scene, wrist, table[0] - 1e-6, table[0] + 1e-6) is None:
+            if _top_under(boxes, wrist, table[0] - 1e-6, table[0] + 1e-6) is None:
                 continue
             P0, P1, R = capsules_in_world(model, F)
             idx = caps[s]

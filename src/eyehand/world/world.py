@@ -117,6 +117,8 @@ class World:
         self.scene = Scene()
         self.referee = Referee(self.scene)
         self.geometry = WorldGeometry(self.scene)  # collision geometry for planning and contacts
+        self._hand_ids = np.zeros(0, dtype=np.int64)
+        self._hand_ids_version = -1
         self._agents: dict[str, Agent] = {}
         self.scheduler = AttentionScheduler(self.dt)
         self._eyes = Eyes(renderer, camera)
@@ -183,6 +185,17 @@ class World:
         """(agent, hand) holding the object named ``name``, None when it is free."""
         h = self._holds.get(self.object_named(name).object_id)
         return None if h is None else (h.agent, h.side)
+
+    def hand_segment_ids(self) -> np.ndarray:
+        """Scene ids of every body's hand segments (sorted; cached until the geometry changes)."""
+        sc = self.scene
+        if self._hand_ids_version != sc.geometry_version:
+            self._hand_ids = np.array(
+                sorted(o.object_id for o in sc.objects if o.owner is not None and o.owner[1] in ("hand_r", "hand_l")),
+                dtype=np.int64,
+            )
+            self._hand_ids_version = sc.geometry_version
+        return self._hand_ids
 
     # ------------------------------------------------------------------ holding (touch and physics)
     def grasp(self, agent: Agent, side: Side, object_id: int) -> str:
