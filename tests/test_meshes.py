@@ -13,8 +13,8 @@ from scipy.spatial.transform import Rotation
 
 from eyehand import World
 from eyehand.behaviour.grasp import object_half_width, palm_aim, true_grasp_point
-from eyehand.world.agent import GOAL_LIFT_STEP_M
 from eyehand.scenarios import ScenarioError, build_world, duration, load
+from eyehand.world.agent import GOAL_LIFT_STEP_M
 
 TABLE_TOP_Z = 0.72  # the bar table: extents (1.0, 0.7, 0.04) centred at z = 0.70
 SPOT = (0.20, 0.58)  # where bar-visible's glass stands: in front of alice's right shoulder
