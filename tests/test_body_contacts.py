@@ -11,7 +11,7 @@ import pytest
 import trimesh
 from glb_contacts import worst_penetrations
 
-from eyehand.body import build_humanoid, forward_kinematics_batch, seated_posture
+from eyehand.body import build_humanoid, capsules_in_world, forward_kinematics_batch, seated_posture
 from eyehand.outputs.gltf import write_glb
 from eyehand.run import run_scenario
 from eyehand.scenarios.loader import builtin_names
@@ -20,22 +20,25 @@ from eyehand.transforms import heading2world
 MAX_PENETRATION_M = 0.005
 
 
-@pytest.mark.parametrize("sink", [0.0, 0.008, 0.015])
+@pytest.mark.parametrize("sink", [0.0, 0.02, 0.028])
 def test_the_measure_finds_a_known_depth(sink, tmp_path):
-    """A seated body whose forearms rest on a table top, with the table raised by ``sink``: the
-    forearm capsule's underside is ``sink - 2 mm`` inside the table. (The vertex measure is the
-    distance to the nearest face of the piece, so a segment that goes right through a thin slab
-    reads as less than its true depth: the sinks stay within the 4 cm slab's half thickness.)"""
+    """A seated body whose forearms lie on a table top (their underside a little above it), with the
+    table raised by ``sink``: the forearm is ``sink - gap`` inside it. (The vertex measure is the
+    distance to the nearest face of the piece, so a segment right through a thin slab reads as less
+    than its true depth: the sinks stay within the 4 cm slab's half thickness of the underside.)"""
     m = build_humanoid(1.75)
     q, root_z = seated_posture(m, seat_top=0.42, table_top=0.72)
     F = forward_kinematics_batch(m, q[None], heading2world((0.0, 0.0, root_z), 0.0)[None])
+    P0, P1, R = capsules_in_world(m, F[0])
+    i = [c.segment for c in m.capsules].index("forearm_r")
+    gap = min(P0[i][2], P1[i][2]) - R[i] - 0.72  # the forearm's underside above the top
     top = 0.72 + sink
     T = np.eye(4)
     T[:3, 3] = (0.0, 0.62, top - 0.02)
     table = ("table", trimesh.creation.box(extents=(1.0, 0.7, 0.04)), T)
     path = write_glb(tmp_path / "s.glb", [table], [("a", m, F)], [0.0])
     got = {b: d for d, _, a, b in worst_penetrations(path, ["a"]) if a == "a_forearm_r"}
-    want = sink - 0.002
+    want = sink - gap
     if want <= 0:
         assert "table" not in got
     else:

@@ -28,6 +28,7 @@ SCENES = [
     "bar-conversation",
     "bar-drink",
     "bar-two-hands",
+    "bar-obstacle",
 ]
 
 

@@ -116,7 +116,8 @@ def seated_posture(
             arm, pitch = edge[:2], edge[2]
     if arm is None and table_top is not None:
         table_top = float(check_finite_array("table_top", table_top, ()))
-        z_fore = table_top + r_fore + SUPPORT_GAP_M  # the forearm's axis height
+        # the forearm's axis height: its underside, and the (thicker) upper arm's end at the elbow, clear the top
+        z_fore = table_top + max(r_fore, _capsule_radius(model, "upper_arm_r")) + SUPPORT_GAP_M
         drop_elbow = shoulder_z - z_fore
         if 0.0 < drop_elbow <= Lu:  # elbows come up to the table: forearm horizontal on it
             a = np.arccos(drop_elbow / Lu)

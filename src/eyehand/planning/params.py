@@ -1,4 +1,4 @@
-"""Planner parameters (docs/planning.md#parameters)."""
+"""Planner parameters (docs/planning.md#parameters-plannerparams-frozen-validated)."""
 
 from __future__ import annotations
 

@@ -5,7 +5,7 @@ the largest distance from joint ``j`` to any point of the capsule axes beyond it
 distal to a revolute joint moves on a circle about its axis, of radius at most that distance). The
 kernel bounds ``|dq_j/dtau|`` on a fine grid of ``tau`` (the grid values plus a Lipschitz
 remainder from a bound on ``|d^2q/dtau^2|``), and places check times so that no point of any
-capsule axis moves more than ``step`` between two consecutive ones (docs/planning.md#sampling).
+capsule axis moves more than ``step`` between two consecutive ones (docs/planning.md#sampling-no-capsule-skips-through-an-obstacle).
 """
 
 from __future__ import annotations

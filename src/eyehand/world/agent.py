@@ -77,6 +77,7 @@ from .supports import fit_seated
 
 CONTACT_TOLERANCE_M = 0.001  # an arm stops when it would go further than this into anything
 PUSH_OUT_STEPS = 4
+CARRIED_HOLD_S = 0.05  # an arm pushed out of the way holds its new posture this long (then rests there)
 ARM_SEGMENT_LAST_JOINT = (2, 4, 6)  # upper arm moves with the shoulder joints, forearm + elbow, pronation; hand: all
 CONTACT_REPEAT_S = 0.25  # a touch that goes on (or comes back) within this is the same contact
 GOAL_LIFT_STEP_M, GOAL_LIFT_STEPS = 0.015, 8  # a goal posture in a known obstacle: aim up to 12 cm higher
@@ -994,8 +995,13 @@ class Agent:
         """Stop a moving arm at its first contact with anything (the truth, seen or not): the
         posture where it touches, found by bisection on the trajectory between the ticks."""
         st, motor = self.state, self.state.motor
-        for side, traj in list(motor.arms.items()):
-            if t_next > traj.t_end + 1e-9 or t_next <= traj.t0:
+        trunk_moving = (motor.spine is not None and t_next <= motor.spine.t_end + 1e-9) or st.walk is not None
+        for side in ("right", "left"):
+            side = cast(Side, side)
+            traj = motor.arms.get(side)
+            if traj is None or t_next > traj.t_end + 1e-9 or t_next <= traj.t0:
+                if trunk_moving:  # an arm at rest carried by the trunk (a stoop, a lean, a turn)
+                    self._carried_arm_clear(side, t_next)
                 continue
             chain = motor.chain(side)
             sh2w = shoulder2world(self.model, st.frames2world, side)
@@ -1047,6 +1053,25 @@ class Agent:
                 self.world.notify_event(self.name, ev, self.world.name_of(oid))
             forward_kinematics(self.model, st.q, st.root2world, out=st.frames2world)
             st.eye2world = eye2world(self.model, st.frames2world)
+
+    def _carried_arm_clear(self, side: Side, t: float) -> None:
+        """An arm that is not moving of its own but is carried into something by the trunk gives
+        way (pushed out along the contact normals) and holds there."""
+        st, motor = self.state, self.state.motor
+        chain = motor.chain(side)
+        sh2w = shoulder2world(self.model, st.frames2world, side)
+        obs = self.world.geometry.near(sh2w[:3, 3], self.name, exclude_ids=self._held_ids())
+        if len(obs) == 0:
+            return
+        q7 = st.q[chain.joint_indices].copy()
+        P0, P1, R = arm_capsules(self.model, side, sh2w, q7)
+        if capsule_clearance(P0.reshape(-1, 3), P1.reshape(-1, 3), R, obs).min() >= -CONTACT_TOLERANCE_M:
+            return
+        q_out = self._push_out(side, sh2w, q7, obs)
+        motor.hold_arm(t, side, q_out, CARRIED_HOLD_S)
+        st.q[chain.joint_indices] = q_out
+        forward_kinematics(self.model, st.q, st.root2world, out=st.frames2world)
+        st.eye2world = eye2world(self.model, st.frames2world)
 
     def _push_out(self, side: Side, sh2w: np.ndarray, q7: np.ndarray, obs) -> np.ndarray:
         """The arm posture nearest ``q7`` whose capsules are out of the obstacles: a few least-norm

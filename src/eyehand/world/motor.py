@@ -37,6 +37,9 @@ class Motor:
         self.planner = PlannerParams()  # the clearance margin kept along a path (a few cm)
         self.planner_tight = PlannerParams(clearance_m=TIGHT_CLEARANCE_M)  # where the margin leaves no path
         self.plans = 0  # arm movements planned around obstacles (for the cost report)
+        self.last_path = None  # the planner's last ArmPath (its problem and answer, for inspection)
+        self.last_via = None  # the bounce of the latest arm movement (None: a straight one)
+        self.lifts = 0  # movements that took the last-resort lifting bounce (the planner found none)
         self.arm_side: Side | None = None
         self.spine: Trajectory | None = None
         self.spine_idx = np.array([model.index("spine_lateral"), model.index("spine_flexion")])
@@ -116,6 +119,7 @@ class Motor:
                 )
                 status = path.status
                 self.plans += 1
+                self.last_path = path
                 if path.ok:
                     traj = path.trajectory(duration, t0=t)
                     break
@@ -123,6 +127,8 @@ class Motor:
                 lifted = self._lift_via(side, shoulder2world, q0, v0, a0, q7_goal, duration, t, obstacles)
                 if lifted is not None:
                     traj, status = lifted, "via"
+                    self.lifts += 1
+        self.last_via = traj.via if isinstance(traj, ViaTrajectory) else None
         self.arms[side] = traj
         self.arm_side = side
         return status
@@ -162,6 +168,10 @@ class Motor:
                 if path_clearance(P0, P1, R, obstacles).min() >= floor - 1e-4:
                     return traj
         return None
+
+    def hold_arm(self, t: float, side: Side, q7: np.ndarray, duration: float) -> None:
+        """Hold the arm at ``q7`` from ``t`` for ``duration`` s (pushed out of an obstacle's way)."""
+        self.arms[side] = Trajectory(q7, q7, duration, t0=t)
 
     def stop_arm(self, t: float, side: Side, q7: np.ndarray) -> None:
         """Hold the arm at ``q7`` from ``t`` (a contact stopped it) until its plan would have ended."""
