@@ -76,8 +76,8 @@ def capsule_inertia(p0, p1, radius: float, density: float = DENSITY) -> tuple[fl
 
 def _combined_inertia(parts) -> tuple[float, np.ndarray, np.ndarray]:
     """Mass, centre and inertia about the centre of several rigid parts (parallel-axis theorem)."""
-    m = sum(p[0] for p in parts)
-    c = sum(p[0] * p[1] for p in parts) / m
+    m = float(sum(p[0] for p in parts))
+    c = np.asarray(sum(p[0] * p[1] for p in parts), dtype=float) / m
     inertia = np.zeros((3, 3))
     for mi, ci, Ii in parts:
         r = ci - c

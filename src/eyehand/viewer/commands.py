@@ -85,7 +85,8 @@ def checked_position(value, limits=MOVE_LIMITS) -> tuple[float, float, float]:
         raise ValueError(f"position must be three numbers, got {show_value(value)}") from None
     if len(p) != 3 or not all(math.isfinite(v) for v in p):
         raise ValueError(f"position must be three finite numbers, got {show_value(value)}")
-    return tuple(min(max(v, lo), hi) for v, (lo, hi) in zip(p, limits))
+    x, y, z = (min(max(v, lo), hi) for v, (lo, hi) in zip(p, limits))
+    return float(x), float(y), float(z)
 
 
 def checked_number(value, lo: float, hi: float, what: str) -> float:

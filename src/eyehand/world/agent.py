@@ -69,7 +69,7 @@ from ..motion.gait import WalkPlan, cadence, plan_walk, walk_pose
 from ..motion.noise import signal_dependent
 from ..planning import swivel_goals
 from ..transforms import apply, invert, look_rotation, transform
-from ..types import PostureName, Side
+from ..types import ArmModel, PostureName, Side
 from ..validate import check_choice, check_finite_array, check_positive, check_world_point
 from .contacts import ContactEvent
 from .motor import Motor
@@ -946,7 +946,7 @@ class Agent:
         self.arm_plans.append((float(t), side, status))
         return status
 
-    def _solve_clear(self, aim: np.ndarray, F: np.ndarray, side: Side, model: str, corrector, target_id: int):
+    def _solve_clear(self, aim: np.ndarray, F: np.ndarray, side: Side, model: ArmModel, corrector, target_id: int):
         """The goal posture for ``aim`` that keeps the arm out of what the agent knows (posture-based
         planning's constraint on the goal, Rosenbaum et al. 2001). The sensorimotor model's posture
         first; if it would put the arm into something (the table under a low glass: the straight

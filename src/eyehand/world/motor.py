@@ -14,7 +14,7 @@ from ..behaviour.params import BehaviourParams
 from ..body import BodyModel, arm_forward_kinematics, shoulder2world
 from ..collision import Obstacles, arm_capsules, path_clearance
 from ..motion import Trajectory, ViaTrajectory, fitts_duration
-from ..planning import PlannerParams, plan_arm_path
+from ..planning import ArmPath, PlannerParams, plan_arm_path
 from ..reach import ReachResult, solve_reach
 from ..transforms import apply, invert
 from ..types import ArmModel, Corrector, Side
@@ -37,8 +37,8 @@ class Motor:
         self.planner = PlannerParams()  # the clearance margin kept along a path (a few cm)
         self.planner_tight = PlannerParams(clearance_m=TIGHT_CLEARANCE_M)  # where the margin leaves no path
         self.plans = 0  # arm movements planned around obstacles (for the cost report)
-        self.last_path = None  # the planner's last ArmPath (its problem and answer, for inspection)
-        self.last_via = None  # the bounce of the latest arm movement (None: a straight one)
+        self.last_path: ArmPath | None = None  # the planner's last ArmPath (its problem and answer, for inspection)
+        self.last_via: np.ndarray | None = None  # the bounce of the latest arm movement (None: a straight one)
         self.lifts = 0  # movements that took the last-resort lifting bounce (the planner found none)
         self.arm_side: Side | None = None
         self.spine: Trajectory | None = None
