@@ -68,7 +68,7 @@ from ..motion import grip
 from ..motion.gait import WalkPlan, cadence, plan_walk, walk_pose
 from ..motion.noise import signal_dependent
 from ..planning import swivel_goals
-from ..transforms import apply, invert, look_rotation, transform
+from ..transforms import apply, cartesian_from_spherical, invert, look_rotation, transform
 from ..types import ArmModel, PostureName, Side
 from ..validate import check_choice, check_finite_array, check_positive, check_world_point
 from .contacts import ContactEvent
@@ -756,18 +756,14 @@ class Agent:
         obs = fresh_observation(st.percept, self._fresh_after(), object_id)
         if obs is None:
             return False
-        E = st.eye2world
-        p = E[:3, :3] @ obs.p_in_view() + E[:3, 3]
-        hands = self.world.hand_segment_ids()
-        own = set(self.hand_ids)
+        hands = self.world.hand_segment_ids() - set(self.hand_ids)
         table = st.percept.observations
-        for hid in table.ids[np.isin(table.ids, hands)]:  # the hands of other bodies in this look
-            if int(hid) in own:
-                continue
-            h = table.get(int(hid))
-            if h is not None and float(np.linalg.norm(E[:3, :3] @ h.p_in_view() + E[:3, 3] - p)) < HELD_NEAR_M:
-                return True
-        return False
+        mask = np.fromiter((int(i) in hands for i in table.ids.tolist()), dtype=bool, count=len(table.ids))
+        if not mask.any():
+            return False
+        # the other bodies' hands in this look, in the same view frame as the object: one array
+        P = cartesian_from_spherical(table.sph[mask])
+        return bool((np.linalg.norm(P - obs.p_in_view(), axis=1) < HELD_NEAR_M).any())
 
     @property
     def hand_ids(self) -> tuple[int, ...]:

@@ -19,9 +19,10 @@ import numpy as np
 
 from ..collision import Obstacles
 
-NEAR_M = 1.2  # obstacles whose bounding sphere comes this close to the shoulder are considered (arm + hand < 0.9 m)
+NEAR_M = 1.0  # obstacles whose bounding sphere comes this close to the shoulder are considered (arm + hand < 0.9 m)
 NEAR_SLACK_M = 0.3  # a cached candidate set holds while the shoulder stays this close to where it was built
-MOVING_SLACK_M = 2.0  # room in the cached set for objects that move meanwhile (a walking body)
+MOVING_SLACK_M = 1.0  # room in the cached set for objects that move meanwhile (a body walks < 1 m in NEAR_REFRESH_S)
+NEAR_REFRESH_S = 0.5  # a cached candidate set is rebuilt after this much simulated time
 
 
 @dataclass(frozen=True)
@@ -42,53 +43,59 @@ class ContactEvent:
 
 
 class WorldGeometry:
-    """Packed obstacles of a scene, rebuilt on ``geometry_version``, re-posed on ``pose_version``."""
+    """Packed obstacles of a scene, rebuilt on ``geometry_version``; each query re-poses only the
+    candidates near the asking agent."""
 
     def __init__(self, scene):
         self.scene = scene
         self._geometry_version = -1
-        self._pose_version = -1
         self._all = Obstacles.empty()
         self._owner = np.zeros(0, dtype=object)  # agent name per obstacle, "" for objects
-        self._slots = np.zeros(0, dtype=np.int64)
-        self._near_cache: dict[str, tuple] = {}  # agent -> (geometry version, place, candidate indices)
+        self._near_cache: dict[str, tuple] = {}  # agent -> (place, slots, shapes, ids, body?, built at)
+        self._now = 0.0
+
+    def tick(self, t: float) -> None:
+        """The world's clock (s): a cached candidate set is rebuilt after ``NEAR_REFRESH_S``."""
+        self._now = float(t)
 
     def _refresh(self) -> Obstacles:
+        """The packed shapes, rebuilt when objects are added or removed (poses are applied per query)."""
         sc = self.scene
         if sc.geometry_version != self._geometry_version:
-            self._all = Obstacles.from_scene(sc)
+            self._all = Obstacles.from_scene(sc)  # slot order: obstacle i is the scene's slot i
             self._owner = np.array([o.owner[0] if o.owner is not None else "" for o in sc.objects], dtype=object)
-            self._slots = np.arange(len(sc.objects), dtype=np.int64)
             self._geometry_version = sc.geometry_version
-            self._pose_version = sc.pose_version
-        elif sc.pose_version != self._pose_version:
-            self._all = self._all.with_poses(sc.poses)
-            self._pose_version = sc.pose_version
+            self._near_cache.clear()
         return self._all
 
     def near(self, p_in_world, agent_name: str, *, known_ids=None, exclude_ids=()) -> Obstacles:
         """Obstacles within ``NEAR_M`` of ``p_in_world`` that are not ``agent_name``'s own body nor in
-        ``exclude_ids``; with ``known_ids`` (a set), only those objects and other bodies.
+        ``exclude_ids``; with ``known_ids`` (a set), only those objects and other bodies; at their
+        current poses.
 
-        The candidates near a place are kept per agent until the geometry changes or the place
-        moves by more than ``NEAR_SLACK_M`` (a seated agent's shoulder stays put), with room for the
-        objects that move in the meantime (other bodies, a carried glass)."""
+        The candidates near a place are kept per agent until the geometry changes, the place moves
+        by more than ``NEAR_SLACK_M`` (a seated agent's shoulder stays put) or ``NEAR_REFRESH_S``
+        pass, with room (``MOVING_SLACK_M``) for the objects that move in the meantime (other
+        bodies, a carried glass); only they are re-posed."""
         allobs = self._refresh()
         if len(allobs) == 0:
             return allobs
         p = np.asarray(p_in_world, dtype=float)
         hit = self._near_cache.get(agent_name)
-        if hit is None or hit[0] != self._geometry_version or np.linalg.norm(hit[1] - p) > NEAR_SLACK_M:
-            d = np.linalg.norm(allobs.centre - p, axis=1) - allobs.bound
+        if hit is None or np.linalg.norm(hit[0] - p) > NEAR_SLACK_M or self._now - hit[5] > NEAR_REFRESH_S:
+            poses = self.scene.poses
+            centre = np.einsum("nij,nj->ni", poses[:, :3, :3], allobs.local_centre) + poses[:, :3, 3]
+            d = np.linalg.norm(centre - p, axis=1) - allobs.bound
             idx = np.flatnonzero((d < NEAR_M + NEAR_SLACK_M + MOVING_SLACK_M) & (self._owner != agent_name))
-            hit = (self._geometry_version, p.copy(), idx)
+            hit = (p.copy(), idx, allobs.subset(idx), allobs.ids[idx], self._owner[idx] != "", self._now)
             self._near_cache[agent_name] = hit
-        idx = hit[2]
-        d = np.linalg.norm(allobs.centre[idx] - p, axis=1) - allobs.bound[idx]
-        keep = d < NEAR_M
-        ids = allobs.ids[idx]
+        _, idx, cand, ids, is_body, _ = hit
+        if len(idx) == 0:
+            return cand
+        cand = cand.with_poses(self.scene.poses[idx])
+        keep = np.linalg.norm(cand.centre - p, axis=1) - cand.bound < NEAR_M
         if exclude_ids:
             keep &= ~np.isin(ids, np.fromiter(exclude_ids, dtype=np.int64))
         if known_ids is not None:
-            keep &= (self._owner[idx] != "") | np.isin(ids, np.fromiter(known_ids, dtype=np.int64))
-        return allobs.subset(idx[keep])
+            keep &= is_body | np.isin(ids, np.fromiter(known_ids, dtype=np.int64))
+        return cand.subset(keep)

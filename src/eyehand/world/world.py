@@ -117,7 +117,7 @@ class World:
         self.scene = Scene()
         self.referee = Referee(self.scene)
         self.geometry = WorldGeometry(self.scene)  # collision geometry for planning and contacts
-        self._hand_ids = np.zeros(0, dtype=np.int64)
+        self._hand_ids: frozenset[int] = frozenset()
         self._hand_ids_version = -1
         self._agents: dict[str, Agent] = {}
         self.scheduler = AttentionScheduler(self.dt)
@@ -186,13 +186,12 @@ class World:
         h = self._holds.get(self.object_named(name).object_id)
         return None if h is None else (h.agent, h.side)
 
-    def hand_segment_ids(self) -> np.ndarray:
-        """Scene ids of every body's hand segments (sorted; cached until the geometry changes)."""
+    def hand_segment_ids(self) -> frozenset[int]:
+        """Scene ids of every body's hand segments (cached until the geometry changes)."""
         sc = self.scene
         if self._hand_ids_version != sc.geometry_version:
-            self._hand_ids = np.array(
-                sorted(o.object_id for o in sc.objects if o.owner is not None and o.owner[1] in ("hand_r", "hand_l")),
-                dtype=np.int64,
+            self._hand_ids = frozenset(
+                o.object_id for o in sc.objects if o.owner is not None and o.owner[1] in ("hand_r", "hand_l")
             )
             self._hand_ids_version = sc.geometry_version
         return self._hand_ids
@@ -498,6 +497,7 @@ class World:
         self.sounds.deliver(self, t)
         agents = list(self._agents.values())
         self._perceive(self._looking(self.scheduler.due(self.steps)), t)
+        self.geometry.tick(t)
         t0 = _clock()
         for a in agents:
             a.decide(t)
