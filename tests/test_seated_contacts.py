@@ -93,3 +93,27 @@ def test_an_unseen_obstacle_stops_the_arm_with_a_contact_event():
     assert isinstance(ev, ContactEvent) and ev.kind == "contact" and ev.expected is False
     assert ev.segment in ("hand_r", "forearm_r", "upper_arm_r")
     assert worst >= -0.002  # the guard's tolerance, not a pass-through
+
+
+def test_a_caged_glass_ends_blocked_not_a_hang():
+    """The glass stands in a cage of posts too close for the hand, with a lid. The hand is stopped
+    by the cage (a contact, not a pass-through) short of the glass, and the request ends
+    ``blocked``, well within the scene's time (the planner's budget is bounded)."""
+    w, a = _seated_world(0.42, 0.72)
+    cx, cy = 0.20, 0.60
+    for k in range(10):
+        ang = 2 * np.pi * k / 10
+        w.add_object(f"post{k}", "cylinder", radius=0.008, height=0.16,
+                     position=(cx + 0.06 * np.cos(ang), cy + 0.06 * np.sin(ang), 0.80))  # fmt: skip
+    w.add_object("lid", "cylinder", radius=0.07, height=0.01, position=(cx, cy, 0.885))
+    w.update_scene()
+    r = a.reach("glass")
+    assert w.run_until(lambda w: r.done, 6.0), r.phases()
+    assert r.status.value == "blocked", (r.status, r.phases())
+    glass = w.scene.by_name("glass").object_id
+    cage = Obstacles.from_scene(w.scene, exclude_owners=["alice"], exclude_ids=[glass])
+    seg = _segments(a)
+    for s in ("forearm_r", "hand_r"):
+        p0, p1, rad = seg[s]
+        assert capsule_clearance(p0[None], p1[None], rad, cage)[0] >= -0.002
+    assert any(w.name_of(e.object_id) in {f"post{k}" for k in range(10)} | {"lid"} for e in a.contacts)

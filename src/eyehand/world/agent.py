@@ -72,7 +72,7 @@ from ..transforms import apply, cartesian_from_spherical, invert, look_rotation,
 from ..types import ArmModel, PostureName, Side
 from ..validate import check_choice, check_finite_array, check_positive, check_world_point
 from .contacts import ContactEvent
-from .motor import Motor
+from .motor import PALM_REACHED_M, Motor
 from .supports import fit_seated
 
 CONTACT_TOLERANCE_M = 0.001  # an arm stops when it would go further than this into anything
@@ -892,6 +892,8 @@ class Agent:
             self._keep_arms_clear_of_lean(t)
         elif isinstance(c, Finish):
             r = c.request
+            if c.status == Status.REACHED and self._stopped_short(r):
+                c = Finish(r, Status.BLOCKED)  # the planned goal was fine, but something stopped the hand on the way
             r.final_error = self.world.referee.grasp_error(self, r)
             r.status = c.status
             r.ended_at = float(t)
@@ -972,8 +974,14 @@ class Agent:
             ok = np.flatnonzero(path_clearance(P0, P1, R, obs).min(axis=1) >= 0.0)
             return None if len(ok) == 0 else Q[int(ok[0])]
 
+        # a higher aim still grasps the object only below its top (as the agent's eye measured it);
+        # the open-loop memory reach only brings the hand near the place, so it may aim higher
+        believed = self.believed_in_world(target_id) if target_id >= 0 and corrector is not None else None
+        top = np.inf if believed is None else believed[2] + 0.5 * self.state.heights.get(target_id, DEFAULT_HEIGHT_M)
         for k in range(GOAL_LIFT_STEPS + 1):
             a = aim + np.array([0.0, 0.0, k * GOAL_LIFT_STEP_M])
+            if k > 0 and a[2] > top:
+                break
             for level, pitch in ((False, 0.0), *HAND_PITCHES) if corrector is not None else ((False, 0.0),):
                 r = (
                     res
@@ -1041,6 +1049,8 @@ class Agent:
             k, j = np.unravel_index(int(np.argmin(D)), D.shape)
             seg = ARM_SEGMENTS[int(k)] + ("_r" if side == "right" else "_l")
             oid = int(obs.ids[int(j)])
+            if side == motor.arm_side:
+                motor.stopped_by = oid  # the reaching arm stopped short against this (until the next plan)
             last = self._last_touch
             self._last_touch = (seg, oid, float(t_next))
             if last is None or last[:2] != (seg, oid) or lo - last[2] > CONTACT_REPEAT_S:
@@ -1095,6 +1105,14 @@ class Agent:
             dq = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)[0]
             q = np.clip(q + dq, chain.lower, chain.upper)
         return q
+
+    def _stopped_short(self, r: ReachRequest) -> bool:
+        """The reaching arm's last movement was stopped by something other than the target, with
+        the palm still more than ``PALM_REACHED_M`` from its goal."""
+        motor = self.state.motor
+        if motor.stopped_by is None or motor.stopped_by == r.target_id or r.hand is None or motor.goal_in_world is None:
+            return False
+        return float(np.linalg.norm(self.hand_point_in_world(r.hand) - motor.goal_in_world)) > PALM_REACHED_M
 
     def _held_ids(self) -> tuple[int, ...]:
         """The objects this agent's hands hold (they move with the hands: not obstacles to them)."""

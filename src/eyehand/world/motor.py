@@ -38,6 +38,7 @@ class Motor:
         self.planner_tight = PlannerParams(clearance_m=TIGHT_CLEARANCE_M)  # where the margin leaves no path
         self.plans = 0  # arm movements planned around obstacles (for the cost report)
         self.last_path: ArmPath | None = None  # the planner's last ArmPath (its problem and answer, for inspection)
+        self.stopped_by: int | None = None  # what stopped the reaching arm's movement short (the contact guard)
         self.last_via: np.ndarray | None = None  # the bounce of the latest arm movement (None: a straight one)
         self.lifts = 0  # movements that took the last-resort lifting bounce (the planner found none)
         self.arm_side: Side | None = None
@@ -101,6 +102,7 @@ class Motor:
         returns the plan's status (``straight``, ``via``, or ``goal_in_collision`` / ``no_path``,
         when the direct movement is kept and the contact guard stops it at the first contact)."""
         q0, v0, a0 = self.arm_state(t, side, q)
+        self.stopped_by = None
         status = "straight"
         traj: Trajectory | ViaTrajectory = Trajectory(q0, q7_goal, duration, t0=t, velocity=v0, acceleration=a0)
         if obstacles is not None and len(obstacles) and shoulder2world is not None:
