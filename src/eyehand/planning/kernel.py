@@ -21,6 +21,7 @@ import numpy as np
 
 from ..body.arm import arm_fk_kernel
 from ..collision.kernels import CYLINDER, seg_obstacle, segment_segment_params
+from .sampling import bump_and_slope
 
 WINDOWS = 8  # time windows of the per-candidate broad phase
 
@@ -32,19 +33,6 @@ def bump_value(tau):
         return 0.0
     u = 2.0 * tau if tau <= 0.5 else 2.0 - 2.0 * tau
     return u * u * u * (20.0 - 25.0 * u + 8.0 * u * u) / 3.0
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _bump_d(tau):
-    """bump(tau) and its tau-derivative."""
-    if tau <= 0.0 or tau >= 1.0:
-        return 0.0, 0.0
-    if tau <= 0.5:
-        u, s = 2.0 * tau, 1.0
-    else:
-        u, s = 2.0 - 2.0 * tau, -1.0
-    u2 = u * u
-    return u2 * u * (20.0 - 25.0 * u + 8.0 * u2) / 3.0, 2.0 * s * u2 * (20.0 - 100.0 / 3.0 * u + 40.0 / 3.0 * u2)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -229,7 +217,7 @@ def motion_bounds(b, via, Lc, accel_bump, out):
     cur = np.empty(7)
     for g in range(grid + 1):
         t = g * h
-        _, db = _bump_d(t)
+        _, db = bump_and_slope(t)
         for j in range(7):
             v = b[1, j] + t * (2.0 * b[2, j] + t * (3.0 * b[3, j] + t * (4.0 * b[4, j] + t * 5.0 * b[5, j])))
             cur[j] = abs(v + via[j] * db)

@@ -21,7 +21,7 @@ GRID = 256  # intervals of the displacement bound's grid over tau in [0, 1]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _bump_d(tau):
+def bump_and_slope(tau):
     """bump(tau) and its tau-derivative (see eyehand.motion.via)."""
     if tau <= 0.0 or tau >= 1.0:
         return 0.0, 0.0
@@ -50,7 +50,7 @@ def check_times(b, via, L, step, accel_bump):
     speed = np.empty((GRID + 1, n))
     for i in range(GRID + 1):
         t = i * h
-        _, db = _bump_d(t)
+        _, db = bump_and_slope(t)
         for j in range(n):
             v = b[1, j] + t * (2.0 * b[2, j] + t * (3.0 * b[3, j] + t * (4.0 * b[4, j] + t * 5.0 * b[5, j])))
             speed[i, j] = abs(v + via[j] * db)
@@ -100,7 +100,7 @@ def path_postures(b, via, taus, out):
     n = b.shape[1]
     for i in range(taus.shape[0]):
         t = taus[i]
-        bb, _ = _bump_d(t)
+        bb, _ = bump_and_slope(t)
         for j in range(n):
             q = ((((b[5, j] * t + b[4, j]) * t + b[3, j]) * t + b[2, j]) * t + b[1, j]) * t + b[0, j]
             out[i, j] = q + via[j] * bb
