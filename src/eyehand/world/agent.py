@@ -68,6 +68,7 @@ from ..motion import grip
 from ..motion.gait import WalkPlan, cadence, plan_walk, walk_pose
 from ..motion.noise import signal_dependent
 from ..planning import swivel_goals
+from ..planning.kernel import point_jacobian
 from ..transforms import apply, cartesian_from_spherical, invert, look_rotation, transform
 from ..types import ArmModel, PostureName, Side
 from ..validate import check_choice, check_finite_array, check_positive, check_world_point
@@ -78,7 +79,7 @@ from .supports import fit_seated
 CONTACT_TOLERANCE_M = 0.001  # an arm stops when it would go further than this into anything
 PUSH_OUT_STEPS = 4
 CARRIED_HOLD_S = 0.05  # an arm pushed out of the way holds its new posture this long (then rests there)
-ARM_SEGMENT_LAST_JOINT = (2, 4, 6)  # upper arm moves with the shoulder joints, forearm + elbow, pronation; hand: all
+ARM_SEGMENT_FRAME = (3, 5, 7)  # the chain frame carrying the upper arm, forearm, hand (joints before it move it)
 CONTACT_REPEAT_S = 0.25  # a touch that goes on (or comes back) within this is the same contact
 GOAL_LIFT_STEP_M, GOAL_LIFT_STEPS = 0.015, 8  # a goal posture in a known obstacle: aim up to 12 cm higher
 WRIST_GRID = np.array(  # (flexion, deviation) changes tried on an open-loop posture, smallest first
@@ -87,7 +88,7 @@ WRIST_GRID = np.array(  # (flexion, deviation) changes tried on an open-loop pos
         key=lambda fd: abs(fd[0]) + abs(fd[1]),
     )
 )
-HAND_PITCHES = tuple((True, float(p)) for p in np.radians([0.0, 25.0, 45.0]))  # a level or pitched-down hand
+HAND_PITCHES = tuple(float(p) for p in np.radians([0.0, 25.0, 45.0]))  # a level or pitched-down hand
 LEAN_LIFT = np.array([0.0, 0.0, 0.03])  # a resting palm is lifted this much off the table for a lean
 NOISE_SCALES = np.array([1.0, 0.75, 0.5, 0.25, 0.0])  # a noisy command that collides is scaled down
 GOAL_SWIVELS_RAD = tuple(np.radians([20.0, -20.0, 40.0, -40.0, 60.0, -60.0, 80.0, -80.0]))
@@ -982,12 +983,8 @@ class Agent:
             a = aim + np.array([0.0, 0.0, k * GOAL_LIFT_STEP_M])
             if k > 0 and a[2] > top:
                 break
-            for level, pitch in ((False, 0.0), *HAND_PITCHES) if corrector is not None else ((False, 0.0),):
-                r = (
-                    res
-                    if (k == 0 and not level)
-                    else motor.solve(a, F, side, model, corrector, level_hand=level, hand_pitch=pitch)
-                )
+            for pitch in (None, *HAND_PITCHES) if corrector is not None else (None,):  # None: the model's hand
+                r = res if (k == 0 and pitch is None) else motor.solve(a, F, side, model, corrector, hand_pitch=pitch)
                 if r.q is None:
                     continue
                 q = first_clear(r)
@@ -1090,17 +1087,11 @@ class Agent:
             bad = np.flatnonzero(con.distance < 0.0)
             if len(bad) == 0:
                 break
-            frames = arm_forward_kinematics(chain, q)
             rows, rhs = [], []
-            for i in bad:
-                p = apply(invert(sh2w), con.point_on_capsule[i])
-                n = sh2w[:3, :3].T @ con.normal[i]
-                J = np.zeros(7)
-                for k in range(int(ARM_SEGMENT_LAST_JOINT[i]) + 1):  # joints that move this segment
-                    axis = frames[k][:3, :3] @ chain.axes[k]
-                    origin = frames[k][:3, :3] @ chain.origins[k] + frames[k][:3, 3]
-                    J[k] = n @ np.cross(axis, p - origin)
-                rows.append(J)
+            J = np.empty((3, 7))
+            for i in bad:  # the witness point's Jacobian (the joints that move its segment), along the normal
+                point_jacobian(chain.origins, chain.axes, sh2w, q, ARM_SEGMENT_FRAME[i], con.point_on_capsule[i], J)
+                rows.append(con.normal[i] @ J)
                 rhs.append(-con.distance[i] + 0.002)
             dq = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)[0]
             q = np.clip(q + dq, chain.lower, chain.upper)

@@ -15,6 +15,7 @@ from ..body import BodyModel, arm_forward_kinematics, shoulder2world
 from ..collision import Obstacles, arm_capsules, path_clearance
 from ..motion import Trajectory, ViaTrajectory, fitts_duration
 from ..planning import ArmPath, PlannerParams, plan_arm_path
+from ..planning.kernel import point_jacobian
 from ..reach import ReachResult, solve_reach
 from ..transforms import apply, invert
 from ..types import ArmModel, Corrector, Side
@@ -36,11 +37,9 @@ class Motor:
         self.arms: dict[Side, Trajectory | ViaTrajectory] = {}
         self.planner = PlannerParams()  # the clearance margin kept along a path (a few cm)
         self.planner_tight = PlannerParams(clearance_m=TIGHT_CLEARANCE_M)  # where the margin leaves no path
-        self.plans = 0  # arm movements planned around obstacles (for the cost report)
         self.last_path: ArmPath | None = None  # the planner's last ArmPath (its problem and answer, for inspection)
         self.stopped_by: int | None = None  # what stopped the reaching arm's movement short (the contact guard)
         self.last_via: np.ndarray | None = None  # the bounce of the latest arm movement (None: a straight one)
-        self.lifts = 0  # movements that took the last-resort lifting bounce (the planner found none)
         self.arm_side: Side | None = None
         self.spine: Trajectory | None = None
         self.spine_idx = np.array([model.index("spine_lateral"), model.index("spine_flexion")])
@@ -120,7 +119,6 @@ class Motor:
                     duration=duration,
                 )
                 status = path.status
-                self.plans += 1
                 self.last_path = path
                 if path.ok:
                     traj = path.trajectory(duration, t0=t)
@@ -129,7 +127,6 @@ class Motor:
                 lifted = self._lift_via(side, shoulder2world, q0, v0, a0, q7_goal, duration, t, obstacles)
                 if lifted is not None:
                     traj, status = lifted, "via"
-                    self.lifts += 1
         self.last_via = traj.via if isinstance(traj, ViaTrajectory) else None
         self.arms[side] = traj
         self.arm_side = side
@@ -144,15 +141,12 @@ class Motor:
         chain = self.chain(side)
         frames = arm_forward_kinematics(chain, q0)
         palm = frames[7][:3, :3] @ np.asarray(self.params.palm_in_hand(self.model)) + frames[7][:3, 3]
-        J = np.zeros((3, 7))
-        for k in range(7):  # revolute joint k: axis in the shoulder frame through its origin
-            T = frames[k]
-            axis = T[:3, :3] @ chain.axes[k]
-            origin = T[:3, :3] @ chain.origins[k] + T[:3, 3]
-            J[:, k] = np.cross(axis, palm - origin)
-        up = sh2w[:3, :3].T @ np.array([0.0, 0.0, 1.0])
-        back = -(palm - np.array([0.0, 0.0, palm[2]]))
-        back /= max(float(np.linalg.norm(back)), 1e-9)
+        J = np.empty((3, 7))  # the palm's Jacobian, world frame (the planner's kernel)
+        point_jacobian(chain.origins, chain.axes, sh2w, np.asarray(q0, dtype=float), 7, apply(sh2w, palm), J)
+        Rs = sh2w[:3, :3]
+        up = np.array([0.0, 0.0, 1.0])
+        back = -(palm - np.array([0.0, 0.0, palm[2]]))  # back toward the shoulder, in its frame
+        back = Rs @ (back / max(float(np.linalg.norm(back)), 1e-9))
         taus = np.linspace(0.0, 1.0, LIFT_SAMPLES)
         P0, P1, R = arm_capsules(self.model, side, sh2w, np.array([q0, q7_goal]))
         # an arm resting on the table, or a goal touching the glass: no worse than its own ends
@@ -194,22 +188,22 @@ class Motor:
         model: ArmModel,
         corrector: Corrector | None,
         *,
-        level_hand: bool = False,
-        hand_pitch: float = 0.0,
+        hand_pitch: float | None = None,
     ) -> ReachResult:
         """Solve so that the palm point (not the wrist) lands on ``g_in_world``.
 
         The solvers place the wrist; the palm lies ``d`` further along the hand, in line with the
         forearm (neutral wrist). The wrist target is ``g - d * f`` with ``f`` the forearm
         direction of the solution, found by a few fixed-point passes (one for the open-loop
-        memory reach, which is inaccurate anyway).
+        memory reach, which is inaccurate anyway). With ``hand_pitch`` (rad) the hand's axes are
+        given too: level (0) or pitched down that much along the horizontal approach.
         """
         sh2w = shoulder2world(self.model, frames2world, side)
         g_sh = apply(invert(sh2w), g_in_world)
         d = self.params.palm_offset_fraction * self.model.dims["hand"]
         f = g_sh / max(np.linalg.norm(g_sh), 1e-9)
         chain = self.chain(side)
-        if level_hand and corrector is not None:
+        if hand_pitch is not None and corrector is not None:
             # the hand level (or pitched down ``hand_pitch``), pointing along the horizontal approach:
             # hand axes x = the approach's right, y = up, z = back along it (the hand's long axis is -z)
             Rs = sh2w[:3, :3]
