@@ -2,7 +2,7 @@
 
 - ``telemetry.csv``: the tidy per-tick table (see ``eyehand.world.telemetry``), CSV because it
   needs no extra library and every tool reads it; ``beliefs.csv``: belief vs truth per remembered
-  object; ``events.csv``: memory events.
+  object; ``events.csv``: memory events; ``senses.csv``: sounds, what was heard, touches.
 - ``<agent>.bvh``: each agent's skeleton and motion at the simulation rate (Y up, metres). Agent
   names become file names through ``safe_file_name`` and the path is checked to stay inside the
   folder (names are already checked when the agent is added; this is the second line of defence).
@@ -86,6 +86,8 @@ def write_run_outputs(world, folder) -> list[Path]:
         atomic_write_text(folder / "beliefs.csv", _csv_text(tel.BELIEF_COLUMNS, tel.beliefs)),
         atomic_write_text(folder / "events.csv", _csv_text(tel.EVENT_COLUMNS, tel.events)),
     ]
+    for file_name, (header, rows) in tel.extra_tables().items():  # senses.csv
+        written.append(atomic_write_text(folder / file_name, _csv_text(header, rows)))
     times = np.asarray(tel.times)
     if len(times) == 0:
         return written

@@ -32,6 +32,7 @@ from .images import (
     ticks_this_frame,
     wxyz_position,
 )
+from .senses import LEGEND, PARTIAL_COLOR, SenseMarks, marks_from_rows
 
 FRAME_RATE = 30.0
 """Wall-clock frames per second the loop aims at."""
@@ -71,6 +72,11 @@ def _md(text) -> str:
 def object_colour(o) -> tuple[int, int, int]:
     """An object's own colour (``colour`` key, or its mesh file's), else the viewer default."""
     return OBJECT_COLOR if o.colour is None else tuple(round(255 * c) for c in o.colour)
+
+
+def is_partial(belief) -> bool:
+    """Is a belief in the ``partial`` state (last seen with its image box cut)?"""
+    return str(getattr(belief.visibility, "value", belief.visibility)) == "partial"
 
 
 def request_state(agent, t: float) -> tuple[str, str, str]:
@@ -158,6 +164,12 @@ class LiveViewer:
         self._ghosts: dict[int, list] = {}  # id -> [handle, last position, last opacity]
         self._ghost_owner = None
         self._shown_percept: tuple | None = (None, None, None)
+        from ..world.telemetry import SENSE_COLUMNS, SenseLog
+
+        self._sense_columns = SENSE_COLUMNS
+        self._sense_log = SenseLog(world)  # sounds, heard, touches from now on (drained every frame)
+        world.add_listener(self._sense_log)
+        self.senses = SenseMarks(server.scene, {name: PALETTE[k % len(PALETTE)] for k, name in enumerate(world.agents)})
         self._build_scene()
         self._build_gui()
         self.draw()
@@ -260,6 +272,8 @@ class LiveViewer:
             blank = np.zeros((cam.height, cam.width, 3), dtype=np.uint8)
             self.ids_img = gui.add_image(blank, label="false colour (ids)", format="png")
             self.depth_img = gui.add_image(blank, label="depth", format="png")
+        with gui.add_folder("Legend", expand_by_default=False):
+            self.legend_md = gui.add_markdown(LEGEND)
 
         # callbacks: enqueue only (event.client is None for our own server-side assignments)
         def from_client(fn):
@@ -391,11 +405,17 @@ class LiveViewer:
     # ------------------------------------------------------------------ drawing
     def draw(self) -> None:
         """Send what changed since the last frame (one atomic batch for all clients)."""
+        rows = self._sense_log.drain()
+        if rows:
+            cols = self._sense_columns
+            self.senses.add(*marks_from_rows(dict(zip(cols, r)) for r in rows))
         with self.server.atomic():
             self._draw_objects()
             self._draw_bodies()
             self._draw_goals()
             self._draw_memory()
+            self.senses.prune(self.world.time)
+            self.senses.draw(self.world.time, self.selected)
             self._place_gizmo()
         self._draw_eye_images()
         self._draw_status()
@@ -459,7 +479,8 @@ class LiveViewer:
                 self._goal_labels[name].text = text
 
     def _draw_memory(self) -> None:
-        """Ghosts of the selected agent's beliefs: its objects at the believed places, fading."""
+        """Ghosts of the selected agent's beliefs: its objects at the believed places, fading; a
+        belief in the ``partial`` state is an amber wireframe."""
         sc = self.server.scene
         if self._ghost_owner != self.selected:
             for h, *_ in self._ghosts.values():
@@ -480,13 +501,15 @@ class LiveViewer:
                     continue
                 seen.add(oid)
                 op = round(ghost_opacity(self.world.time - b.time) / 0.05) * 0.05
+                partial = is_partial(b)
                 entry = self._ghosts.get(oid)
                 if entry is None:
                     h = sc.add_mesh_simple(
                         f"/memory/o{oid}",
                         obj.mesh.vertices,
                         obj.mesh.faces,
-                        color=color,
+                        color=PARTIAL_COLOR if partial else color,
+                        wireframe=partial,
                         opacity=op,
                         position=tuple(float(v) for v in p),
                         cast_shadow=False,
@@ -495,6 +518,9 @@ class LiveViewer:
                     self._ghosts[oid] = [h, p.copy(), op]
                     continue
                 h, last_p, last_op = entry
+                if h.wireframe != partial:
+                    h.wireframe = partial
+                    h.color = PARTIAL_COLOR if partial else color
                 if not h.visible:
                     h.visible = True
                 if np.max(np.abs(p - last_p)) > 1e-3:
@@ -549,6 +575,7 @@ class LiveViewer:
             lines.append(
                 f"{_md(sel.name)} reach {_md(r.target)} ({r.hand or '?'} hand) at {r.requested_at:.2f} s: {steps}{end}"
             )
+        lines += [_md(x) for x in self.senses.shown(w.time)]
         if self.message:
             lines.append(f"*{_md(self.message)}*")
         text = "  \n".join(lines)

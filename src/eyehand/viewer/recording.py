@@ -5,7 +5,9 @@ The bodies and objects come from ``scene.glb`` (eyehand's own export, see
 eyehand world frame (under the one root node that turns z-up into Y-up), sampled at every tick, so
 walking agents, moved, added and removed objects replay exactly without re-running anything.
 Phases, targets, attention and the line of sight come from ``telemetry.csv``; the memory markers
-from ``beliefs.csv`` (sampled every few ticks); the scenario name from ``summary.json``.
+and their state (``partial`` included) from ``beliefs.csv`` (sampled every few ticks); sounds, what
+was heard and touches from ``senses.csv`` (optional: older runs have none); the scenario name from
+``summary.json``.
 """
 
 from __future__ import annotations
@@ -29,6 +31,8 @@ MAX_NAME_CHARS = 200
 """Longest agent or object name a replay accepts (the shown strings are cut to this too)."""
 MAX_FILE_BYTES = 2 << 30
 """Largest file of a run folder the replay reads (2 GiB)."""
+MAX_SENSE_ROWS = 200_000
+"""Most rows of ``senses.csv`` a replay takes (the world keeps at most 10 000 sounds)."""
 HIDDEN_BELOW_Z = -500.0  # the export parks absent objects at z = -1000
 _COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 _DTYPES = {5126: np.float32, 5125: np.uint32, 5123: np.uint16, 5121: np.uint8}
@@ -56,6 +60,7 @@ class AgentTrack:
     target: list = field(default_factory=list)
     attention: list = field(default_factory=list)
     beliefs: list = field(default_factory=list)  # sorted (time, {object: (3,) believed position})
+    belief_states: list = field(default_factory=list)  # sorted (time, {object: state}), as beliefs
 
 
 @dataclass
@@ -66,6 +71,9 @@ class Recording:
     objects: list  # of Track
     agents: dict  # name -> AgentTrack
     dt: float | None = None  # summary.json's tick, s (checked: positive, finite)
+    sounds: list = field(default_factory=list)  # of eyehand.viewer.senses.SoundMark
+    heard: list = field(default_factory=list)  # of HeardMark (agents of the recording only)
+    touches: list = field(default_factory=list)  # of TouchMark (agents of the recording only)
 
     @property
     def scenario(self) -> str:
@@ -319,6 +327,7 @@ def load_recording(folder) -> Recording:
         times, objects, bodies = load_scene_glb(d / "scene.glb")
         rows = _read_csv(d / "telemetry.csv")
         belief_rows = _read_csv(d / "beliefs.csv") if (d / "beliefs.csv").exists() else []
+        sense_rows = _read_csv(d / "senses.csv") if (d / "senses.csv").exists() else []
     except ViewerError:
         raise
     except (
@@ -363,15 +372,45 @@ def load_recording(folder) -> Recording:
         a.target.append(target)
         a.attention.append(level)
     by_time: dict[str, dict[float, dict]] = {}
+    states: dict[str, dict[float, dict]] = {}
     try:
         for r in belief_rows:
             p = np.array([float(r["believed_x"]), float(r["believed_y"]), float(r["believed_z"])])
+            if not np.all(np.isfinite(p)):
+                raise ValueError(f"line {r['_line']}: believed position {p.tolist()} is not finite")
             by_time.setdefault(r["agent"], {}).setdefault(float(r["time"]), {})[r["object"]] = p
+            state = r.get("state") or "seen"  # older runs: no state column
+            states.setdefault(r["agent"], {}).setdefault(float(r["time"]), {})[r["object"]] = str(state)[:40]
     except (KeyError, ValueError) as exc:
         raise ViewerError(f"--replay {str(d)!r}: bad beliefs.csv: {exc}") from None
     for name, a in agents.items():
         a.beliefs = sorted(by_time.get(name, {}).items())
-    return Recording(d, summary, times, objects, agents, dt)
+        a.belief_states = sorted(states.get(name, {}).items())
+    rec = Recording(d, summary, times, objects, agents, dt)
+    _read_senses(rec, sense_rows, where)
+    return rec
+
+
+def _read_senses(rec: Recording, rows: list, where: str) -> None:
+    """``senses.csv`` rows -> the recording's sound, heard and touch marks (ViewerError naming
+    the file for a row that is not numbers where numbers belong, or too many rows)."""
+    from .senses import marks_from_rows
+
+    if len(rows) > MAX_SENSE_ROWS:
+        raise ViewerError(f"{where}: senses.csv has {len(rows)} rows, more than the replay reads ({MAX_SENSE_ROWS})")
+    for r in rows:
+        at = f"{where}: senses.csv line {r['_line']}"
+        if r.get("agent"):
+            _checked_name(r["agent"], "agent", at)
+        if r.get("object"):
+            _checked_name(r["object"], "object", at)
+    try:
+        sounds, heard, touches = marks_from_rows(rows)
+    except (ValueError, OverflowError) as exc:
+        raise ViewerError(f"{where}: bad senses.csv: {_cut(str(exc), 200)}") from None
+    rec.sounds = sounds
+    rec.heard = [h for h in heard if h.agent in rec.agents]
+    rec.touches = [m for m in touches if m.agent in rec.agents]
 
 
 def _cut(value, n: int = 60) -> str:

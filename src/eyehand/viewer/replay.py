@@ -22,6 +22,7 @@ from .live import (
     _md,
     run_frames,
 )
+from .senses import LEGEND, PARTIAL_COLOR, SenseMarks
 
 GHOST_OPACITY = 0.35  # beliefs.csv has no time-of-seeing: markers do not fade in a replay
 
@@ -84,6 +85,8 @@ class ReplayViewer:
             sc.add_camera_frustum(
                 f"/eyes/a{k}/frustum", fov=fov, aspect=aspect, scale=0.15, color=color, thickness=0.004, wxyz=q_cam
             )
+        self.senses = SenseMarks(sc, {name: PALETTE[k % len(PALETTE)] for k, name in enumerate(recording.agents)})
+        self.senses.add(recording.sounds, recording.heard, recording.touches)
         objs = [o.poses[0, :3, 3] for o in recording.objects if o.visible(0)]
         look = np.mean(objs, axis=0) if objs else np.array([0.0, 0.5, 0.8])
         server.initial_camera.position = (float(look[0]) + 1.0, float(look[1]) - 2.4, float(look[2]) + 1.4)
@@ -101,6 +104,8 @@ class ReplayViewer:
             self.speed_sl = gui.add_slider("Speed", min=SPEED_RANGE[0], max=SPEED_RANGE[1], step=0.1, initial_value=1.0)
             agents = list(recording.agents) or ["(no agent)"]
             self.agent_dd = gui.add_dropdown("Agent", agents)
+        with gui.add_folder("Legend", expand_by_default=False):
+            self.legend_md = gui.add_markdown(LEGEND)
 
         def from_client(fn):
             def cb(event):
@@ -177,6 +182,7 @@ class ReplayViewer:
                 for a, h in self._eyes.values():
                     h.wxyz, h.position = wxyz_position(a.eye2world[k])
                 self._draw_memory()
+                self.senses.draw(float(self.rec.times[k]), self.selected)
             self._k = k
         lines = [
             f"**{_md(self.rec.scenario)}** (replay) t = {self.rec.times[k]:.2f} s of {self.rec.times[-1]:.2f} s, "
@@ -189,6 +195,7 @@ class ReplayViewer:
                     f"{mark}**{_md(name)}** phase: {_md(a.phase[k])}, target: {_md(a.target[k] or '-')}, "
                     f"attention: {_md(a.attention[k])}"
                 )
+        lines += [_md(x) for x in self.senses.shown(float(self.rec.times[k]))]
         text = "  \n".join(lines)
         if text != getattr(self, "_status_text", None):
             self.status_md.content = text
@@ -207,19 +214,22 @@ class ReplayViewer:
         t = float(self.rec.times[self.rec.index_at(self.t)])
         i = int(np.searchsorted([b[0] for b in a.beliefs], t + TIME_EPS, side="right")) - 1
         current = a.beliefs[i][1] if i >= 0 else {}
+        states = a.belief_states[i][1] if 0 <= i < len(a.belief_states) else {}
         meshes = {o.name: o for o in self.rec.objects}
         color = PALETTE[list(self.rec.agents).index(a.name) % len(PALETTE)]
         for name, p in current.items():
             o = meshes.get(name)
             if o is None:
                 continue
+            partial = states.get(name) == "partial"
             h = self._ghosts.get(name)
             if h is None:
                 self._ghosts[name] = sc.add_mesh_simple(
                     f"/memory/o{list(meshes).index(name)}",
                     o.vertices,
                     o.faces,
-                    color=color,
+                    color=PARTIAL_COLOR if partial else color,
+                    wireframe=partial,
                     opacity=GHOST_OPACITY,
                     position=tuple(float(v) for v in p),
                     cast_shadow=False,
@@ -229,6 +239,9 @@ class ReplayViewer:
                 h.position = tuple(float(v) for v in p)
                 if not h.visible:
                     h.visible = True
+                if h.wireframe != partial:
+                    h.wireframe = partial
+                    h.color = PARTIAL_COLOR if partial else color
         for name, h in self._ghosts.items():
             if name not in current and h.visible:
                 h.visible = False
