@@ -145,3 +145,43 @@ def test_browser_shows_the_scene_and_drives_a_reach(viewer, tmp_path):
     assert proc.poll() is None
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(20) == 0
+
+
+def test_browser_shows_a_sound(tmp_path):
+    """A long clink in the page: while it rings, the panel names it (its ring is in the scene)."""
+    scen = tmp_path / "clink.toml"
+    scen.write_text(
+        SCENARIO
+        + '\n[[events]]\nat = 0.5\ndo = "sound"\nsource = "glass"\nlevel_db = 70.0\nduration = 60.0\nkind = "impact"\n',
+        encoding="utf-8",
+    )
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "eyehand.cli", "view", str(scen), "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        url = None
+        deadline = time.time() + 90
+        while time.time() < deadline and url is None:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            m = re.search(rf"http://127\.0\.0\.1:{port}/\?token=[A-Za-z0-9_-]+", line)
+            url = m.group(0) if m else None
+        assert url, "no URL printed"
+        threading.Thread(target=lambda: proc.stdout.read(), daemon=True).start()
+        with sync_api.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+            try:
+                page = browser.new_page(viewport={"width": 1280, "height": 800})
+                page.goto(url)  # the simulation starts now; the sound comes at 0.5 s and lasts 60 s
+                page.get_by_text("sound: impact glass 70 dB").wait_for(timeout=60_000)
+                assert _sim_time(page) >= 0.5
+            finally:
+                browser.close()
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(20) == 0
