@@ -224,14 +224,20 @@ def test_replay_draws_the_ring_the_heard_line_and_partial_ghosts(clink, server):
         assert "sound: impact glass 70 dB" in v.status_md.content
     v.commands.put("seek", 2.6)  # the clink (0.8 s) is over, and the heard lines (1 s) too
     v.frame(0.0)
-    assert not nodes(server)["/senses/sound/s0"].visible
-    assert not any(nodes(server)[f"/senses/heard/h{n}"].visible for n in (0, 1))
-    # ghosts: the belief's state picks the look
+    assert not any(n.startswith(("/senses/sound/", "/senses/heard/")) for n in nodes(server))
+    v.commands.put("seek", 1.2)  # seeking back shows them again
+    v.frame(0.0)
+    assert nodes(server)["/senses/sound/s0"].visible and nodes(server)["/senses/heard/h0"].visible
+    # ghosts: the belief's state picks the look, at a sample with a partial belief
     a = rec.agents["alice"]
-    i = len(a.beliefs) - 1
-    for name, h in v._ghosts.items():
-        partial = a.belief_states[i][1][name] == "partial"
-        assert h.wireframe == partial and (tuple(h.color) == PARTIAL_COLOR) == partial
+    i = next(j for j, (_, st) in enumerate(a.belief_states) if "partial" in st.values())
+    v.commands.put("seek", a.belief_states[i][0] + 0.01)
+    v.frame(0.0)
+    assert a.beliefs[i][0] == a.belief_states[i][0] and set(v._ghosts) >= set(a.beliefs[i][1])
+    for name, state in a.belief_states[i][1].items():
+        h, partial = v._ghosts[name], state == "partial"
+        assert h.visible and h.wireframe == partial and (tuple(h.color) == PARTIAL_COLOR) == partial
+        assert np.allclose(h.position, a.beliefs[i][1][name])
     assert "amber wireframe" in v.legend_md.content
 
 

@@ -97,6 +97,9 @@ class ReplayViewer:
         t0, t1 = float(recording.times[0]), float(recording.times[-1])
         dt = recording.dt or (float(np.median(np.diff(recording.times))) if len(recording.times) > 1 else 0.01)
         dt = dt if dt > 0 else 0.01  # repeated times: any positive slider step
+        # scene.glb's times are float32, beliefs.csv's rounded to 1 us: a sample is "at" a tick
+        # within half a tick
+        self._half_tick = max(0.5 * dt, TIME_EPS)
         self.status_md = gui.add_markdown("loading")
         with gui.add_folder("Replay"):
             self.play_cb = gui.add_checkbox("Playing", initial_value=self.playing)
@@ -212,7 +215,7 @@ class ReplayViewer:
         if a is None or not a.beliefs:
             return
         t = float(self.rec.times[self.rec.index_at(self.t)])
-        i = int(np.searchsorted([b[0] for b in a.beliefs], t + TIME_EPS, side="right")) - 1
+        i = int(np.searchsorted([b[0] for b in a.beliefs], t + self._half_tick, side="right")) - 1
         current = a.beliefs[i][1] if i >= 0 else {}
         states = a.belief_states[i][1] if 0 <= i < len(a.belief_states) else {}
         meshes = {o.name: o for o in self.rec.objects}

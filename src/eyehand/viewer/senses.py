@@ -164,6 +164,9 @@ def ring_state(mark: SoundMark, t: float) -> tuple[float, float] | None:
 class SenseMarks:
     """The sound, heard and touch marks of one viewer, under ``/senses`` in a viser scene.
 
+    A mark's node exists only while it is shown (a long replay does not pile up hidden nodes in
+    the browsers).
+
     ``agent_colors``: agent name -> RGB (the heard lines take the listener's colour).
     Node names: ``/senses/sound/s{index}`` (a ring), ``/senses/heard/h{n}`` (a line from the ears
     to the heard place) with ``/senses/heard/h{n}/place`` (a ball there), ``/senses/touch/t{n}``.
@@ -216,14 +219,14 @@ class SenseMarks:
         self.touches, self._touch_no = [m for m, _ in kept_t], [n for _, n in kept_t]
 
     def draw(self, t: float, selected: str | None) -> None:
-        """Show the marks due at ``t`` (the heard lines of ``selected`` only), hide the others."""
+        """Show the marks due at ``t`` (the heard lines of ``selected`` only); remove the others."""
         sc = self.scene
         for s in self.sounds:
             st = ring_state(s, t)
             h = self.rings.get(s.index)
             if st is None:
-                if h is not None and h.visible:
-                    h.visible = False
+                if h is not None:  # over (or not yet): its node goes, a seek back makes it again
+                    self.rings.pop(s.index).remove()
                 continue
             radius, opacity = st
             if h is None:
@@ -239,8 +242,6 @@ class SenseMarks:
                     receive_shadow=False,
                 )
                 continue
-            if not h.visible:
-                h.visible = True
             if abs(float(np.max(h.scale)) - radius) > 1e-4:
                 h.scale = radius
             if h.opacity != opacity:
@@ -259,8 +260,9 @@ class SenseMarks:
                     f"/senses/heard/h{n}/place", radius=HEARD_RADIUS_M, color=color, position=m.p_heard
                 )
                 continue
-            if line.visible != on:
-                line.visible = on
+            if not on:
+                self.balls.pop(n, None)  # a child of the line: removed with it
+                self.lines.pop(n).remove()
         for tm, n in zip(self.touches, self._touch_no):
             on = tm.time <= t < tm.time + TOUCH_SHOW_S
             h = self.markers.get(n)
@@ -273,8 +275,8 @@ class SenseMarks:
                         position=tm.p_in_world,
                     )
                 continue
-            if h.visible != on:
-                h.visible = on
+            if not on:
+                self.markers.pop(n).remove()
 
     def shown(self, t: float) -> list[str]:
         """One line per mark shown at ``t`` for the status panel (plain text, to be escaped)."""
