@@ -296,6 +296,23 @@ def test_live_viewer_draws_the_clink_and_the_heard_place(server):
     assert seen >= 1
 
 
+def test_live_viewer_marks_the_touch_where_the_run_recorded_it(drink, server):
+    from eyehand.scenarios import build_world, load
+    from eyehand.viewer.live import LiveViewer
+    from eyehand.viewer.senses import TOUCH_UNEXPECTED
+
+    touch = [r for r in rows(drink / "senses.csv") if r["event"] == "contact"][0]
+    w = build_world(load("bar-drink"), record=False)
+    v = LiveViewer(w, server, title="bar-drink")
+    w.emit_sound(10.0, 0.1, source="glass")  # below the threshold (nobody turns): a row drained before the touch
+    while w.time < float(touch["time"]) + 0.05:
+        v.frame(1 / 15)  # 4 ticks a frame; drained every frame, so the touch comes after many drains
+    h = nodes(server)["/senses/touch/t0"]
+    assert h.visible and tuple(h.color) == TOUCH_UNEXPECTED
+    assert np.allclose(h.position, point(touch), atol=1e-6)  # the same seed: the run's own point
+    assert w.agents["alice"].contacts[0].time == pytest.approx(float(touch["time"]))
+
+
 def test_bad_senses_rows_are_refused_naming_the_file(clink, tmp_path):
     import shutil
 

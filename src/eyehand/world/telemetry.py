@@ -115,7 +115,7 @@ def touch_fields(log: SenseLog, agent: str, ev, name: str | None) -> dict:
     if p is not None:
         row.update(x=float(p[0]), y=float(p[1]), z=float(p[2]))
     else:
-        log.pending_touches.append((len(log.rows), agent, str(ev.segment), int(ev.object_id)))
+        log.pending_touches.append((log.next_row, agent, str(ev.segment), int(ev.object_id)))
     return row
 
 
@@ -174,6 +174,11 @@ class SenseLog:
             self.pending_touches.clear()
 
     # ------------------------------------------------------------------ helpers
+    @property
+    def next_row(self) -> int:
+        """The number the next row gets (counting the drained rows too)."""
+        return self._base + len(self.rows)
+
     def _add(self, t: float, agent: str, kind: str, fields: dict) -> int:
         self.rows.append(tuple({"time": t, "agent": agent, "event": kind, **fields}.get(c) for c in SENSE_COLUMNS))
         return self._base + len(self.rows) - 1
