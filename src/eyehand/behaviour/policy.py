@@ -285,6 +285,8 @@ class _Step:
         place = self.believed(self.r.target_id)
         self.s = replace(self.s, place_in_world=place, lean_sides=(), arm_started=False)
         self.enter(Phase.MEMORY_REACH)
+        if getattr(self.senses.memory.believed(self.r.target_id), "sense", "sight") == "heard":
+            self.note("heard_place")  # the paper's memory rule on a place only heard
         self.set_attention(self.p.attention_check)
         self.emit(LookAtPoint(place))  # the hand follows hand_delay after this saccade's onset
 
@@ -358,7 +360,7 @@ class _Step:
                 # seen elsewhere (it moved): the eyes go there first and the hand follows from
                 # where it is, hand_delay after that saccade's onset (the other hand if it is now
                 # on the other side)
-                self.note("moved")
+                self.note("heard_place_corrected" if "heard_place" in self.r.notes else "moved")
                 self.emit(ScoreRetarget(self.r))
                 other = self.choose_hand(oid)
                 if not s.hand_requested and other != s.hand:

@@ -8,7 +8,7 @@ attention and keeps what it heard in memory.
 
 from __future__ import annotations
 
-from .localise import AuditoryObservation, HearingParams, localise
+from .localise import AuditoryObservation, HearingParams, heard_covariance, localise
 from .sound import Sound, audible, level_at
 
-__all__ = ["AuditoryObservation", "HearingParams", "Sound", "audible", "level_at", "localise"]
+__all__ = ["AuditoryObservation", "HearingParams", "Sound", "heard_covariance", "audible", "level_at", "localise"]

@@ -150,3 +150,21 @@ def localise(
         kind,
         confused,
     )
+
+
+def heard_covariance(obs: AuditoryObservation, params: HearingParams) -> np.ndarray:
+    """The covariance (3, 3) of a heard place in the head frame, m**2: the localisation's own
+    spread (azimuth SD at the heard azimuth, elevation SD, the distance's log-normal SD as a
+    relative error) turned into metres across and along the heard direction. Front-back
+    confusions are not in it (they are rare, and mirrored rather than spread)."""
+    d = float(obs.distance)
+    az, el = float(obs.azimuth), float(obs.elevation)
+    ca, sa, ce, se = math.cos(az), math.sin(az), math.cos(el), math.sin(el)
+    u = np.array([ce * sa, ce * ca, se])  # along the heard direction
+    e_az = np.array([ca, -sa, 0.0])  # toward larger azimuth (to the right), horizontal
+    e_el = np.array([-se * sa, -se * ca, ce])  # up, across the direction
+    s_d = d * params.distance_log_sd
+    s_az = max(d * ce, 1e-3) * azimuth_sd(az, params)
+    s_el = d * params.el_sd_deg * _DEG
+    B = np.stack([u, e_az, e_el], axis=1)
+    return B @ np.diag([s_d * s_d, s_az * s_az, s_el * s_el]) @ B.T

@@ -84,6 +84,10 @@ class Belief:
         What the last look said.
     source : str
         Which store holds it: ``"iconic"``, ``"stm"`` or ``"ltm"``.
+    sense : str
+        Which sense the belief comes from: ``"sight"``, ``"heard"`` (an auditory localisation, with
+        its larger uncertainty) or ``"touch"`` (a hand contact). ``time`` is then when it was heard
+        or touched, and ``visibility`` says what the looks since then said.
     """
 
     object_id: int
@@ -94,6 +98,7 @@ class Belief:
     pixel_count: int
     visibility: Visibility
     source: str = "iconic"
+    sense: str = "sight"
 
     @property
     def observation(self) -> Observation:
@@ -104,6 +109,9 @@ class Belief:
 
 # Why the behaviour marks an object as interesting (``MemoryModel.mark_interest``).
 REASONS = ("reach_target", "looked_at", "moving", "user", "task")
+
+# The senses a belief can come from (``Belief.sense``).
+SENSES = ("sight", "heard", "touch")
 
 
 @runtime_checkable

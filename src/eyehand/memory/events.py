@@ -35,6 +35,10 @@ class EventKind(str, Enum):
     """Entered a world-space layer (``layer`` says which: ``"stm"`` or ``"ltm"``)."""
     EVICTED = "evicted"
     """Left one layer (``layer``) by age or capacity while another layer still holds the belief."""
+    FIRST_HEARD = "first_heard"
+    """Heard while not in memory: a belief from hearing alone (``Belief.sense == "heard"``)."""
+    TOUCHED = "touched"
+    """Touched by a hand: the belief is now the felt place (``Belief.sense == "touch"``)."""
 
 
 # Order of kinds for one object within one look (events are sorted by object id, then by this).

@@ -11,6 +11,7 @@ away from what was stored). ``Observation`` objects are built on demand as the A
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,7 @@ from ..transforms import (
 from ..validate import (
     TIME_EPS,
     check_choice,
+    check_finite_array,
     check_int,
     check_nonnegative,
     check_positive,
@@ -32,6 +34,7 @@ from ..validate import (
 from ..vision.observation import Observation
 from .base import (
     REASONS,
+    SENSES,
     Belief,
     NameTable,
     ViewQuery,
@@ -169,6 +172,9 @@ class IconicMemory:
         self._row: dict[int, int] = {}
         self._lut = np.full(64, -1, dtype=np.int64)  # id -> row, the vectorised twin of _row
         self._alloc(16)
+        # id -> (sense, estimate covariance in the anchor frame) of beliefs from hearing or touch;
+        # a look that sees the object takes it out (the belief is then a sight again)
+        self._sensed: dict[int, tuple[str, np.ndarray]] = {}
 
     # ---------------------------------------------------------------- storage
     def _alloc(self, cap: int) -> None:
@@ -307,6 +313,8 @@ class IconicMemory:
         self._last_look = t
         events: list[MemoryEvent] = []
         seen_rows = self._integrate(observations, t, events)
+        if self._sensed and len(seen_rows):
+            clear_sensed(self._sensed, self._ids[seen_rows])
         self._classify_unseen(seen_rows, t, view, events)
         self._forget_by_limits(t, events)
         events.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
@@ -644,7 +652,9 @@ class IconicMemory:
         r = self._query_row(object_id)
         if r is None:
             return None
-        return self._belief(r)
+        b = self._belief(r)
+        sensed = self._sensed.get(b.object_id)
+        return b if sensed is None else replace(b, sense=sensed[0])
 
     def _belief(self, r: int, source: str = "iconic") -> Belief:
         return Belief(
@@ -774,7 +784,11 @@ class IconicMemory:
         sd, sl = self.uncertainty.sigmas(self._age(r, time), self._dist[r])
         u_view = self._anchor2view[:3, :3] @ self._U_anchor[r]
         u = u_view if T is None else T[:3, :3] @ u_view
-        return covariance_along(u, sd, sl)
+        C = covariance_along(u, sd, sl)
+        extra = self._sensed_cov_view(r)
+        if extra is not None:  # heard or touched: the sense's own uncertainty on top of the growth with age
+            C = C + (extra if T is None else T[:3, :3] @ extra @ T[:3, :3].T)
+        return C
 
     def sample_position(
         self,
@@ -799,6 +813,10 @@ class IconicMemory:
         sd, sl = self.uncertainty.sigmas(self._age(r, time), self._dist[r])
         u_view = self._anchor2view[:3, :3] @ self._U_anchor[r]
         P = sample_along(self._P_view[r], u_view, float(sd), float(sl), rng, size)
+        extra = self._sensed_cov_view(r)
+        if extra is not None:  # heard or touched: a draw from the sense's own uncertainty added
+            L = np.linalg.cholesky(extra + 1e-12 * np.eye(3))
+            P = P + (rng.standard_normal(3 if size is None else (int(size), 3)) @ L.T)
         return P if T is None else apply(T, P)
 
     # ---------------------------------------------------------------- forgetting / events
@@ -817,6 +835,150 @@ class IconicMemory:
     def subscribe(self, callback, kinds=None):
         """Call ``callback(event)`` for this memory's events; returns an unsubscribe function."""
         return self.events.subscribe(callback, kinds)
+
+    # ---------------------------------------------------------------- other senses (hearing, touch)
+    def _sensed_cov_view(self, r: int) -> np.ndarray | None:
+        """The heard or touched belief's own covariance (3, 3) in the current view, or None (a sight)."""
+        sensed = self._sensed.get(int(self._ids[r])) if self._sensed else None
+        if sensed is None:
+            return None
+        R = self._anchor2view[:3, :3]
+        return R @ sensed[1] @ R.T
+
+    def sense_of(self, object_id) -> str | None:
+        """Which sense the belief about ``object_id`` comes from (``"sight"``, ``"heard"``,
+        ``"touch"``), or None when it is not remembered."""
+        r = self._query_row(object_id)
+        if r is None:
+            return None
+        sensed = self._sensed.get(int(self._ids[r]))
+        return "sight" if sensed is None else sensed[0]
+
+    def observe_sensed(
+        self,
+        object_id,
+        p_in_view,
+        cov_in_view,
+        time: float,
+        sense: str,
+        eye2world: np.ndarray | None = None,
+    ) -> list[MemoryEvent]:
+        """Take in one non-visual observation of one object: where it was heard or touched.
+
+        Parameters
+        ----------
+        object_id : int
+            The object (or body segment; the agent's own body is ignored).
+        p_in_view : (3,) array
+            Where the sense places it, metres, in the view frame at ``time``.
+        cov_in_view : (3, 3) array
+            Its covariance in the same frame, m**2 (symmetric, positive semi-definite).
+        time : float
+            When, s (not before the last look).
+        sense : {"heard", "touch"}
+        eye2world : (4, 4) array, optional
+            The view pose then (memory is first re-expressed into it, as for a look).
+
+        Rules (docs/hearing.md#hearing-in-memory): an object not remembered gets a new belief
+        (``first_heard`` or ``touched``). For a remembered one, the displacement from its settled
+        place is compared with the combined uncertainty (the settled place's, its growth with age,
+        and the new one's) as a look does: outside it, the new place replaces the belief
+        (``moved``); inside it, the new place replaces the belief only when it is at least as sharp
+        as the belief is now, so a heard place never overrides a sharper sight. A touch confirms
+        (``touched``). Returns the events (also sent to :attr:`events`).
+        """
+        oid = check_object_id(object_id)
+        check_choice("sense", sense, SENSES[1:])
+        p = check_finite_array("p_in_view", p_in_view, (3,)).astype(np.float64)
+        C = check_finite_array("cov_in_view", cov_in_view, (3, 3)).astype(np.float64)
+        if np.abs(C - C.T).max() > 1e-9 * max(1.0, float(np.abs(C).max())) or np.linalg.eigvalsh(C).min() < -1e-12:
+            raise ValueError(f"cov_in_view must be symmetric positive semi-definite, got {C.tolist()!r}")
+        t = check_time("time", time)
+        if self._last_look is not None and t < self._last_look - TIME_EPS:
+            raise ValueError(f"time must not go back: got {t!r} after a look at {self._last_look!r}")
+        if eye2world is not None:
+            self._set_pose(check_rigid_transform("eye2world", eye2world))
+        item = int(self._items_of(np.array([oid], dtype=np.int64))[0])
+        if item == _OWN:
+            return []
+        d = float(np.linalg.norm(p))
+        if d <= 0.0:
+            raise ValueError(f"p_in_view must not be the eye itself, got {p.tolist()!r}")
+        M = self._view2anchor[:3, :3]
+        z = apply(self._view2anchor, p)
+        S = M @ C @ M.T
+        events: list[MemoryEvent] = []
+        r = self._row.get(oid)
+        new = r is None
+        if r is not None:
+            disp = z - self._P_ref[r]
+            dn = float(np.linalg.norm(disp))
+            age = max(t - float(self._time[r]), 0.0)
+            sd, sl = self.uncertainty.sigmas(age, self._dist[r])
+            grow = covariance_along(self._U_anchor[r], float(sd), float(sl))
+            S_old = self._S_ref[r]  # a heard or touched settled place holds that sense's covariance
+            if dn > 0.0:
+                u = disp / dn
+                var_along = float(u @ (S_old + grow + S) @ u)
+            else:
+                var_along = 0.0
+            moved = dn > max(self.moved_min_distance, self.moved_n_sigma * np.sqrt(var_along))
+            S_now = self._S_est[r] + grow
+            if not moved and np.trace(S) > np.trace(S_now):
+                return []  # no sharper than what memory holds: the belief stays
+            if moved:
+                events.append(self._event(t, EventKind.MOVED, oid, displacement=dn))
+        else:
+            if self._n + 1 > len(self._ids):
+                self._alloc(2 * len(self._ids))
+            r = self._n
+            top = oid
+            if top >= len(self._lut):
+                lut = np.full(max(2 * len(self._lut), top + 1), -1, dtype=np.int64)
+                lut[: len(self._lut)] = self._lut
+                self._lut = lut
+            self._ids[r] = oid
+            self._item[r] = item
+            self._lut[oid] = r
+            self._row[oid] = r
+            self._n += 1
+            self._status[r] = _NOT
+        if sense == "touch":
+            events.append(self._event(t, EventKind.TOUCHED, oid))
+        elif new:
+            events.append(self._event(t, EventKind.FIRST_HEARD, oid))
+        self._P_anchor[r] = z
+        self._P_view[r] = apply(self._anchor2view, z)
+        self._P_ref[r] = z
+        self._S_ref[r] = S  # a later sight within this uncertainty is no move
+        self._S_est[r] = S
+        self._ref_cut[r] = True  # the next sight settles the place where it sees it
+        self._U_anchor[r] = (M @ p) / d
+        self._time[r] = t
+        self._dist[r] = d
+        self._pix[r] = 0
+        self._sensed[oid] = (sense, S)
+        events.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
+        self.events.emit_all(events)
+        return events
+
+    def observe_heard(self, object_id, p_in_view, cov_in_view, time: float, eye2world=None) -> list[MemoryEvent]:
+        """Where ``object_id`` was heard (an auditory localisation): see :meth:`observe_sensed`."""
+        return self.observe_sensed(object_id, p_in_view, cov_in_view, time, "heard", eye2world)
+
+    def observe_touched(
+        self, object_id, p_in_view, time: float, sigma: float = 0.005, eye2world=None
+    ) -> list[MemoryEvent]:
+        """Where a hand felt ``object_id`` (isotropic ``sigma`` m): see :meth:`observe_sensed`."""
+        s = check_positive("sigma", sigma)
+        return self.observe_sensed(object_id, p_in_view, s * s * np.eye(3), time, "touch", eye2world)
+
+
+def clear_sensed(sensed: dict, ids) -> None:
+    """Seen again: these ids' beliefs are sights now (``IconicMemory`` keeps the heard and touched
+    ones in ``sensed``, id -> (sense, covariance))."""
+    for oid in np.asarray(ids).tolist():
+        sensed.pop(int(oid), None)
 
 
 def _rotate(M: np.ndarray, var: np.ndarray) -> np.ndarray:

@@ -396,7 +396,15 @@ class LayeredMemory:
             return b  # the iconic layer holds it: the store's belief, source "iconic", as it is
         layers = self.layers_of(object_id)
         return Belief(
-            b.object_id, b.p_in_view, b.time, b.distance_at_seeing, b.u_in_view, b.pixel_count, b.visibility, layers[0]
+            b.object_id,
+            b.p_in_view,
+            b.time,
+            b.distance_at_seeing,
+            b.u_in_view,
+            b.pixel_count,
+            b.visibility,
+            layers[0],
+            b.sense,
         )
 
     def forget(self, object_id=None) -> None:
@@ -460,3 +468,43 @@ class LayeredMemory:
 
     def subscribe(self, callback, kinds=None):
         return self.events.subscribe(callback, kinds)
+
+    # ---------------------------------------------------------------- other senses (hearing, touch)
+    def sense_of(self, object_id) -> str | None:
+        """``"sight"``, ``"heard"`` or ``"touch"`` (see :meth:`IconicMemory.sense_of`), or None."""
+        return self.store.sense_of(object_id)
+
+    def observe_sensed(self, object_id, p_in_view, cov_in_view, time: float, sense: str, eye2world=None) -> list:
+        """A heard or touched place (:meth:`IconicMemory.observe_sensed`): the belief is in the
+        iconic layer again and refreshes the STM/LTM entries of its item; a touch promotes it as
+        an object acted upon (``reach_target``)."""
+        t = check_time("time", time)
+        if self._last is not None and t < self._last:
+            raise ValueError(f"time must not go back: got {t!r} after {self._last!r}")
+        events = self.store.observe_sensed(object_id, p_in_view, cov_in_view, t, sense, eye2world)
+        oid = check_object_id(object_id)
+        if oid not in self.store:
+            return events
+        self._last = t
+        self._outside.discard(oid)
+        item = self.store.item_of(oid)
+        for layer in (self.stm, self.ltm):
+            entry = layer.get(item)
+            if entry is not None:
+                entry.refreshed = t
+        mine: list[MemoryEvent] = []
+        if sense == "touch":
+            self._promote(item, t, {"reach_target"}, self.rules.reach_to_ltm, mine)
+        mine += self._forget_by_limits(t)
+        mine.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
+        self.events.emit_all(mine)
+        return events + mine
+
+    def observe_heard(self, object_id, p_in_view, cov_in_view, time: float, eye2world=None) -> list:
+        """Where ``object_id`` was heard: see :meth:`observe_sensed`."""
+        return self.observe_sensed(object_id, p_in_view, cov_in_view, time, "heard", eye2world)
+
+    def observe_touched(self, object_id, p_in_view, time: float, sigma: float = 0.005, eye2world=None) -> list:
+        """Where a hand felt ``object_id``: see :meth:`observe_sensed`."""
+        s = check_positive("sigma", sigma)
+        return self.observe_sensed(object_id, p_in_view, s * s * np.eye(3), time, "touch", eye2world)

@@ -62,7 +62,7 @@ from ..body import (
     shoulder2world,
 )
 from ..collision import arm_capsules, capsule_clearance, capsule_distances, closest_contacts, path_clearance
-from ..hearing import AuditoryObservation, HearingParams
+from ..hearing import AuditoryObservation, HearingParams, heard_covariance
 from ..memory.base import MemoryModel
 from ..motion import grip
 from ..motion.gait import WalkPlan, cadence, plan_walk, walk_pose
@@ -1427,7 +1427,9 @@ class Agent:
     def _reach_from_memory(self, object_id: int, side: Side, t: float) -> None:
         st, motor = self.state, self.state.motor
         p_aim = self.believed_in_world(object_id)
-        if self.params.sample_memory:
+        sense_of = getattr(self.memory, "sense_of", None)
+        heard = sense_of is not None and sense_of(object_id) == "heard"
+        if self.params.sample_memory and not heard:  # a heard place: toward it (its spread is the ear's)
             s = self.memory.sample_position(object_id, self.rng, t)
             if s is not None:
                 p_aim = apply(st.eye2world, np.asarray(s, dtype=float))
@@ -1549,6 +1551,30 @@ class Agent:
         )
         if o is not None:
             st.orient_pending = o
+        self._remember_heard(obs, head2world_R, p_heard)
+
+    def _remember_heard(self, obs: AuditoryObservation, head2world_R: np.ndarray, p_heard: np.ndarray) -> None:
+        """A heard object enters memory at the heard place, with the localisation's uncertainty
+        (docs/hearing.md#hearing-in-memory). Sounds of agents (speech, footsteps) and of no source
+        do not: their bodies are tracked by sight."""
+        observe_heard = getattr(self.memory, "observe_heard", None)
+        if observe_heard is None or obs.source_id <= 0 or obs.source in self.world.agents:
+            return
+        if obs.source_id not in self.world.scene:
+            return
+        E = self.state.eye2world
+        Rv = E[:3, :3]
+        p_view = Rv.T @ (p_heard - E[:3, 3])
+        R = Rv.T @ head2world_R
+        C = R @ heard_covariance(obs, self.hearing) @ R.T
+        events = observe_heard(obs.source_id, p_view, 0.5 * (C + C.T), obs.time, eye2world=E) or ()
+        self._record_unless_delivered(events)
+
+    def _record_unless_delivered(self, events) -> None:
+        sink = getattr(getattr(self.memory, "events", None), "sink", None)
+        if not getattr(sink, "delivers_to_agent", False):  # a memory the world did not make
+            for ev in events:
+                self.record_event(ev)
 
     def _orienting(self, t: float) -> None:
         st = self.state
