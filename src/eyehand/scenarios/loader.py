@@ -13,7 +13,8 @@ description = "..." # optional: one line, shown by `eyehand list` and `eyehand r
 [[agents]]         # name, height (m), posture (seated|standing), position [x,y], heading_deg,
                    # hand (right|left), memory (iconic|layered), attention (passive|normal|active),
                    # gaze_deg [azimuth, elevation] (initial line of sight, chest frame),
-                   # upper_arm, forearm (m; default Winter's 0.186 H and 0.146 H)
+                   # upper_arm, forearm (m; default Winter's 0.186 H and 0.146 H),
+                   # vision (on|off: off is blindfolded from the start)
 [[events]]         # see eyehand.world.script: at | when (+delay), do, and the action's keys
 [expect.AGENT]     # optional: status, phases (the expected outcome, for checks)
 ```
@@ -64,6 +65,7 @@ AGENT_KEYS = {
     "gaze_deg",
     "upper_arm",
     "forearm",
+    "vision",
 }
 EXPECT_KEYS = {"status", "phases"}
 SHAPES = ("box", "sphere", "cylinder", "capsule", "mesh")
@@ -72,6 +74,7 @@ AGENT_CHOICES = {
     "hand": ("right", "left"),
     "memory": ("layered", "iconic"),
     "attention": ("passive", "normal", "active"),
+    "vision": ("on", "off"),  # off: blindfolded from the start (docs/touch.md); script: do = "vision"
 }
 GENERATED = ("bar-crowd",)
 # Documented limits (docs/robustness.md): beyond them a run overflows or exhausts memory.
@@ -561,6 +564,8 @@ def build_world(
         if "gaze_deg" in a:
             az, el = a["gaze_deg"]
             ag.set_gaze_now(np.radians(az), np.radians(el))
+        if a.get("vision", "on") == "off":
+            world.set_vision(False, agent=a["name"])
     world.update_scene()
     for i, e in enumerate(data.get("events", [])):
         world.script.add(e, where=f"[[events]] #{i + 1}")

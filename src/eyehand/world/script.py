@@ -48,6 +48,8 @@ ACTIONS = {
     "attention": ({"agent", "level"}, set()),
     "sound": ({"level_db", "duration"}, {"source", "position", "kind"}),
     "say": ({"agent", "duration"}, {"level_db"}),
+    "vision": ({"state"}, {"agent"}),  # off: lights out (every agent), or a blindfold (one agent)
+    "fall": ({"object"}, {"heading_deg", "level_db"}),  # it topples over (toward heading_deg) with a clatter
 }
 CONDITIONS = ("arrived", "reach_done", "phase")
 SPEECH_DB = 60.0  # conversational speech at 1 m, dB SPL
@@ -127,6 +129,12 @@ def check_entry(entry: dict, where: str = "event") -> dict:
             raise ValueError(f"{where}: level_db = {lv!r} must be a level within -20..160 dB SPL at 1 m")
         if entry.get("kind", "other") not in SOUND_KINDS:
             raise ValueError(f"{where}: kind = {entry.get('kind')!r} must be one of {', '.join(SOUND_KINDS)}")
+    if do == "vision" and entry["state"] not in ("on", "off"):
+        raise ValueError(f"{where}: state = {entry['state']!r} must be 'on' or 'off'")
+    if do == "fall":
+        lv = entry.get("level_db", 75.0)
+        if not _is_finite(lv) or not -20.0 <= lv <= 160.0:
+            raise ValueError(f"{where}: level_db = {lv!r} must be a level within -20..160 dB SPL at 1 m")
     if do == "put_down":
         pl = entry["place"]
         if not (_is_name(pl) or (isinstance(pl, (list, tuple)) and len(pl) == 3 and all(map(_is_finite, pl)))):
@@ -144,7 +152,7 @@ def check_entry(entry: dict, where: str = "event") -> dict:
     return entry
 
 
-_NAMES = {"object", "agent", "target", "shape", "hand", "level", "path", "source", "kind"}
+_NAMES = {"object", "agent", "target", "shape", "hand", "level", "path", "source", "kind", "state"}
 _VECTORS = {"to": 3, "position": 3, "extents": 3, "p0": 3, "p1": 3, "direction_deg": 2, "quaternion": 4, "rpy_deg": 3}
 _NUMBERS = {"speed", "heading_deg", "radius", "height", "duration"}
 _PLACES = {"to", "position"}  # world coordinates (move, walk, add): within WORLD_LIMIT_M
@@ -269,3 +277,8 @@ class Script:
         elif do == "say":
             w.agent(e["agent"])  # a known agent
             w.emit_sound(e.get("level_db", SPEECH_DB), e["duration"], source=e["agent"], kind="speech")
+        elif do == "vision":
+            w.set_vision(e["state"] == "on", agent=e.get("agent"))
+        elif do == "fall":
+            kw = {"level_db": e["level_db"]} if "level_db" in e else {}
+            w.knock_over(e["object"], heading_deg=e.get("heading_deg", 0.0), **kw)

@@ -28,7 +28,7 @@ from ..memory import EventLog, IconicMemory, LayeredMemory
 from ..memory.base import MemoryModel
 from ..scene import Scene
 from ..scene.scene import SceneObject
-from ..transforms import invert, rot_z, transform
+from ..transforms import invert, rot_axis_angle, rot_z, transform
 from ..types import Side
 from ..validate import (
     check_finite_array,
@@ -49,6 +49,10 @@ from .telemetry import Telemetry
 STAGES = ("vision", "memory", "behaviour", "motion", "scene")
 GRASP_CONTACT_M = 0.03  # a closing hand holds an object when its palm is this close to the object's surface
 SUPPORT_SLACK_M = 0.03  # a released object settles on a surface at most this far below its base
+SET_DOWN_DB = 60.0  # a glass set down on a table, dB SPL at 1 m (a clink; bar-clink's barman sets it down at 70)
+SET_DOWN_S = 0.3
+DROPPED_DB = 75.0  # released higher than DROP_M above what is under it: it falls and clatters
+DROP_M = 0.02
 
 
 @dataclass(frozen=True)
@@ -136,6 +140,8 @@ class World:
         self._pool: ThreadPoolExecutor | None = None
         self.script = Script(self)
         self.sounds = SoundField()
+        self._lights = True  # vision off for everyone (lights out) when False
+        self._blindfolded: set[str] = set()
         self._deferred_looks: set[str] = set()  # vision fell due in a saccade: look once the eyes land
         self._listeners: list = []
         # reporting only: scores memory events against the truth (off for benchmarks of the simulation)
@@ -240,6 +246,10 @@ class World:
         top = self.support_height(base_now, exclude=object_id)
         p = np.array([base_now[0], base_now[1], top]) - base_up
         self.scene.set_pose(object_id, transform(h.upright, p))
+        # set down on a support (or dropped on the floor): a clink (docs/hearing.md#sounds)
+        name = self.scene.get(object_id).name
+        drop = float(base_now[2] - top)
+        self.emit_sound(SET_DOWN_DB if drop < DROP_M else DROPPED_DB, SET_DOWN_S, source=name, kind="impact")
 
     def support_height(self, p_in_world, exclude: int | None = None) -> float:
         """The top (m) of the highest object under world point ``p_in_world`` (its xy inside the
@@ -429,6 +439,46 @@ class World:
         self._removed[obj.name] = obj
         self.scene.remove(obj.object_id)
 
+    # ------------------------------------------------------------------ vision off (lights out, blindfolds)
+    def set_vision(self, on: bool, agent: str | None = None) -> None:
+        """Lights on or out for every agent (``agent`` None), or one agent's blindfold on or off.
+        While an agent's vision is off it takes no looks: nothing enters its memory by sight."""
+        if not isinstance(on, (bool, np.bool_)):
+            raise TypeError(f"on must be a bool, got {on!r}")
+        if agent is None:
+            self._lights = bool(on)
+            return
+        self.agent(agent)  # a known agent
+        if on:
+            self._blindfolded.discard(agent)
+        else:
+            self._blindfolded.add(agent)
+
+    def vision_on(self, agent: str) -> bool:
+        """Can ``agent`` see now (the lights are on and it is not blindfolded)?"""
+        return self._lights and agent not in self._blindfolded
+
+    def knock_over(self, name: str, heading_deg: float = 0.0, level_db: float = DROPPED_DB) -> None:
+        """``name`` falls over toward the world heading ``heading_deg`` (0: +y, 90: +x): its up axis
+        turned 90 degrees down onto what is under it, with a clatter (an impact sound)."""
+        obj = self.object_named(name)
+        oid = obj.object_id
+        if oid not in self.scene:
+            raise ValueError(f"object {name!r} has left the scene")
+        if oid in self._holds:
+            raise ValueError(f"object {name!r} is held: it cannot fall")
+        h = np.radians(float(check_finite_array("heading_deg", heading_deg, ())))
+        d = np.array([np.sin(h), np.cos(h), 0.0])
+        T = self.scene.pose(oid)
+        centre = T[:3, :3] @ np.asarray(obj.mesh.center) + T[:3, 3]
+        R = rot_axis_angle(np.cross([0.0, 0.0, 1.0], d), np.pi / 2) @ T[:3, :3]
+        p = centre - R @ np.asarray(obj.mesh.center)  # about its centre
+        V = obj.mesh.vertices @ R.T + p
+        top = self.support_height([centre[0], centre[1], V[:, 2].min()], exclude=oid)
+        p[2] += top - V[:, 2].min()
+        self.scene.set_pose(oid, transform(R, p))
+        self.emit_sound(level_db, 0.5, source=name, kind="impact")
+
     def emit_sound(
         self, level_db: float, duration: float, *, source: str | None = None, position=None, kind: str = "other"
     ) -> Sound:
@@ -558,6 +608,8 @@ class World:
                 if a.name in deferred and a.name not in names and not a.gaze.in_saccade:
                     deferred.discard(a.name)
                     out.append(a)
+        if not self._lights or self._blindfolded:  # vision off: no look, nothing enters memory by sight
+            out = [a for a in out if self.vision_on(a.name)]
         return out
 
     def _perceive(self, due: list[Agent], t: float) -> None:
