@@ -2,8 +2,9 @@
 
 The policy gets no back-reference to the world. It reads the time, what the eyes see now, the
 memory (a complete :class:`~eyehand.memory.base.MemoryModel`), object names, and the body sense:
-proprioception and the efference copy of its own motor plans. Other senses (hearing, touch) plug
-in here next to vision and feed the same memory.
+proprioception and the efference copy of its own motor plans. Hearing and touch feed the same
+memory (docs/hearing.md, docs/touch.md); the latest touch and whether the eyes can see are in the
+body sense.
 """
 
 from __future__ import annotations
@@ -57,6 +58,10 @@ class BodySense(NamedTuple):
     grasp_result : str or None
         How the latest grasp felt: ``held`` (the object is in the hand), ``held_by_other`` (another
         hand grips it), ``missed`` (the hand closed on nothing), None before any.
+    last_touch : tuple (time, object id, side) or None
+        The latest touch of a hand (docs/touch.md): when, what it touched, which hand.
+    vision_on : bool
+        The eyes can see (not in the dark, not blindfolded).
     """
 
     eye2world: np.ndarray
@@ -76,6 +81,8 @@ class BodySense(NamedTuple):
     spine_plan_end: float | None
     held: tuple[tuple[Side, int], ...] = ()
     grasp_result: str | None = None
+    last_touch: tuple[float, int, Side] | None = None
+    vision_on: bool = True
 
 
 class Senses(Protocol):

@@ -130,6 +130,28 @@ class HeardEvent:
     object_id: int
 
 
+class TouchKind(StrEnum):
+    TOUCH = "touch"
+
+
+@dataclass(frozen=True)
+class TouchEvent:
+    """A hand touched an object, as an event for listeners (``events.csv``, the viewer): when,
+    what, with which hand segment, where the hand felt it (world m; None for an object too big to
+    be felt whole, such as a table: the touch then says only what it is), and how (``guard``: the
+    contact guard stopped the hand; ``grasp``: the hand closed on it)."""
+
+    time: float
+    kind: TouchKind
+    object_id: int
+    segment: str
+    felt_at: tuple[float, float, float] | None
+    how: str
+
+
+TOUCH_SIGMA_M = 0.005  # a touched object's felt place (docs/touch.md)
+FEEL_WHOLE_M = 0.2  # objects with a bounding radius up to this are felt whole (a glass, a bottle)
+MAX_TOUCHES = 10_000  # kept for summary.json
 GAZE_POINT_TOLERANCE_M = 0.05  # a tracked target that moved less than this is not re-fixated
 DEFAULT_HALF_WIDTH_M = 0.04  # an object the agent never measured: a hand-sized thing to grasp
 MAX_HEARD = 10_000  # heard sounds kept for summary.json
@@ -292,6 +314,9 @@ class Agent:
         if not isinstance(self.hearing, HearingParams):
             raise ValueError(f"hearing must be a HearingParams, got {hearing!r}")
         self.heard: list = []  # (AuditoryObservation, heard place in world (3,)), for summary.json
+        self.touches: list[TouchEvent] = []  # what the hands touched, for summary.json
+        self.touch_rng = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
+        self._last_hand_touch: tuple[float, int, Side] | None = None
         self.requests: list[ReachRequest] = []
         self.followups: list[ReachRequest] = []  # a drink or put-down waiting for the pick-up under way
         self.events: list = []  # (time, kind, object_name) of non-body objects, for summary.json
@@ -738,6 +763,8 @@ class Agent:
             spine_plan_end=motor.spine_plan_end,
             held=tuple(sorted(st.held.items())),
             grasp_result=st.grasp_result,
+            last_touch=self._last_hand_touch,
+            vision_on=self.world.vision_on(self.name),
         )
         return AgentSenses(
             t,
@@ -1054,6 +1081,8 @@ class Agent:
                 ev = ContactEvent(float(lo), seg, oid, float(-c.min()), oid in set(self.memory.known_ids()))
                 self.contacts.append(ev)  # one event per touch, not one per tick it lasts
                 self.world.notify_event(self.name, ev, self.world.name_of(oid))
+                if ARM_SEGMENTS[int(k)] == "hand":
+                    self.touch(float(lo), oid, seg, "guard")
             forward_kinematics(self.model, st.q, st.root2world, out=st.frames2world)
             st.eye2world = eye2world(self.model, st.frames2world)
 
@@ -1159,6 +1188,7 @@ class Agent:
         if res != "held":
             st.opening[c.side] = (float(t), float(st.aperture[c.side]))
             return
+        self.touch(float(t), c.request.target_id, "hand_r" if c.side == "right" else "hand_l", "grasp")
         # where the object's base and top are in the hand, as the agent knows them: the palm
         # (proprioception) is the grasp standoff off the object's side, the centre a perceived half-width further
         # from the shoulder, at the palm's height (the grasp is at mid-height); the height its eye
@@ -1535,6 +1565,37 @@ class Agent:
             )
             st.next_footstep_at += 0.5 / cadence(plan.peak_speed)  # two steps a stride
 
+    # ------------------------------------------------------------------ touch (docs/touch.md)
+    def touch(self, t: float, object_id: int, segment: str, how: str) -> TouchEvent | None:
+        """A hand segment touched ``object_id`` at ``t``: sensed. An object small enough to be
+        felt whole is felt at its place (within ``TOUCH_SIGMA_M``) and memory takes it in as a
+        touch (identity and place, small uncertainty); a larger one (a table) is only known to be
+        there. Tells the listeners (a :class:`TouchEvent`). Body segments are not touch targets."""
+        w = self.world
+        if object_id not in w.scene:
+            return None
+        obj = w.scene.get(object_id)
+        if obj.owner is not None:
+            return None
+        side: Side = "right" if segment.endswith("_r") else "left"
+        felt = None
+        if float(obj.mesh.radius) <= FEEL_WHOLE_M:
+            T = w.scene.pose(object_id)
+            p = T[:3, :3] @ np.asarray(obj.mesh.center) + T[:3, 3] + TOUCH_SIGMA_M * self.touch_rng.standard_normal(3)
+            felt = (float(p[0]), float(p[1]), float(p[2]))
+            observe_touched = getattr(self.memory, "observe_touched", None)
+            if observe_touched is not None:
+                E = self.state.eye2world
+                p_view = E[:3, :3].T @ (p - E[:3, 3])
+                events = observe_touched(object_id, p_view, t, TOUCH_SIGMA_M, eye2world=E) or ()
+                self._record_unless_delivered(events)
+        ev = TouchEvent(float(t), TouchKind.TOUCH, int(object_id), segment, felt, how)
+        if len(self.touches) < MAX_TOUCHES:
+            self.touches.append(ev)
+        self._last_hand_touch = (float(t), int(object_id), side)
+        w.notify_event(self.name, ev, obj.name)
+        return ev
+
     # ------------------------------------------------------------------ hearing
     def hear(self, obs: AuditoryObservation, head2world_R: np.ndarray, p_ears_in_world: np.ndarray) -> None:
         """One heard sound (from the world's sound field): keep it, tell the listeners, and turn
@@ -1618,6 +1679,17 @@ class Agent:
                     "expected": e.expected,
                 }
                 for e in self.contacts
+            ]
+        if self.touches:  # what the hands touched (docs/touch.md)
+            out["touches"] = [
+                {
+                    "time": round(e.time, 6),
+                    "object": self.world.name_of(e.object_id),
+                    "segment": e.segment,
+                    "how": e.how,
+                    "felt_at": None if e.felt_at is None else [round(v, 4) for v in e.felt_at],
+                }
+                for e in self.touches
             ]
         if self.heard:  # only agents that heard something carry the key
             out["heard"] = [
