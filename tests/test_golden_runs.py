@@ -29,6 +29,7 @@ SCENES = [
     "bar-drink",
     "bar-two-hands",
     "bar-obstacle",
+    "bar-dark",
 ]
 
 

@@ -139,6 +139,19 @@ class MoveHeld:
 
 
 @dataclass(frozen=True)
+class FeelAt:
+    """Haptic search (docs/touch.md): move hand ``side``'s palm to search point ``index`` of the
+    spiral around ``centre`` (world m, the remembered place), level, at the object's remembered
+    height above the support, feeling for ``target_id``."""
+
+    target_id: int
+    side: Side
+    centre: tuple[float, float, float]
+    offset: tuple[float, float]  # the point's horizontal offset from ``centre``, m
+    index: int
+
+
+@dataclass(frozen=True)
 class Release:
     """Open hand ``side``: the held object is let go and stands where it is."""
 
@@ -161,4 +174,5 @@ Command = (
     | Grasp
     | MoveHeld
     | Release
+    | FeelAt
 )

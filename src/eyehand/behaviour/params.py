@@ -63,6 +63,12 @@ class BehaviourParams:
     drink_s: float = 1.0  # the glass held at the mouth, s
     release_s: float = 0.15  # the hand opens, s
     hold_duration: float = 0.6  # a lift, a lowering or a short carry takes at least this long, s
+    # haptic search without sight (docs/touch.md): a spiral of palm points around the remembered place
+    haptic_budget_s: float = 8.0  # from the start of the search to not_found, s
+    haptic_pitch_m: float = 0.06  # between the spiral's turns (less than a hand's width + a glass's), m
+    haptic_spacing_m: float = 0.05  # between the palm points along the spiral, m
+    haptic_radius_m: float = 0.15  # the spiral's reach around the remembered place, m
+    haptic_clearance_m: float = 0.015  # the hand's lowest point above the support's top, m
 
     def __post_init__(self) -> None:
         # a NaN or negative time here would leave a request waiting for ever: reject it now
@@ -77,6 +83,13 @@ class BehaviourParams:
                 f"grip_margin (<= 0.1 m), lift_m, carry_m (<= 0.5 m) and mouth_forward_m (<= 0.3 m) must be "
                 f"hand-sized, got {self.grip_margin!r}, {self.lift_m!r}, {self.carry_m!r}, {self.mouth_forward_m!r}"
             )
+        for name in ("haptic_budget_s", "haptic_pitch_m", "haptic_spacing_m", "haptic_radius_m"):
+            setattr(self, name, check_positive(name, getattr(self, name)))
+            if getattr(self, name) > (600.0 if name == "haptic_budget_s" else 1.0):
+                raise ValueError(f"{name} must be at most {600 if name == 'haptic_budget_s' else 1} (s or m)")
+        self.haptic_clearance_m = check_nonnegative("haptic_clearance_m", self.haptic_clearance_m)
+        if self.haptic_clearance_m > 0.2:
+            raise ValueError(f"haptic_clearance_m must be at most 0.2 m, got {self.haptic_clearance_m!r}")
         for name in (
             "correction_duration",
             "fitts_b",

@@ -25,6 +25,7 @@ class Phase(StrEnum):
     CARRY = "carry"  # the held object to a hold posture or above the place it is put down on
     PLACE = "place"  # lowered onto the surface
     RELEASE = "release"  # the hand opens: the object stands on its own
+    HAPTIC_SEARCH = "haptic_search"  # no sight: the hand sweeps around the remembered place (docs/touch.md)
     DONE = "done"
 
 

@@ -62,6 +62,7 @@ from .commands import (
     AddNote,
     Command,
     EnterPhase,
+    FeelAt,
     Finish,
     Grasp,
     Lean,
@@ -76,6 +77,7 @@ from .commands import (
     SetAttention,
     SetHand,
 )
+from .haptic import spiral_offsets
 from .params import BehaviourParams
 from .phases import Phase, ReachRequest, Status
 from .search import STRATEGIES
@@ -145,6 +147,7 @@ class ReachState:
     fixation_requested_at: float | None = None
     target_start: tuple[float, float, float] | None = None
     pause_until: float | None = None
+    haptic_offsets: tuple[tuple[float, float], ...] = ()  # the haptic search's palm points (offsets, m)
 
     @property
     def idle(self) -> bool:
@@ -347,11 +350,22 @@ class _Step:
         if not s.arm_started:
             if not self.hand_may_start():
                 return  # the eye leads: the hand waits for the saccade
+            if not body.vision_on:
+                self.emit(ReachFromMemory(oid, self.side))
+                self.s = replace(self.s, arm_started=True)
+                return
             if senses.seen_now(oid) is not None:
                 self.start_visual()  # in view by the time the hand goes: a visual reach
             else:
                 self.emit(ReachFromMemory(oid, self.side))
                 self.s = replace(self.s, arm_started=True)
+            return
+        if not body.vision_on and senses.seen_now(oid) is None:
+            # no sight (docs/touch.md): the hand may touch it on the way; else it feels around
+            if self.touched_target():
+                self.found_by_touch()
+            elif self.arm_done():
+                self.start_haptic()
             return
         if senses.seen_now(oid) is not None and not leaning:
             assert s.place_in_world is not None  # set when the memory reach started
@@ -382,6 +396,54 @@ class _Step:
             self.retract_and_search("expected_but_absent")
         elif b.visibility == Visibility.OCCLUDED:
             self.look_around()
+
+    # --- reaching without sight (docs/touch.md)
+    def touched_target(self) -> bool:
+        """A hand touched the target since the request started."""
+        lt = self.senses.body.last_touch
+        return lt is not None and lt[1] == self.r.target_id and lt[0] >= self.r.requested_at - EPS_TIME
+
+    def found_by_touch(self) -> None:
+        self.note("found_by_touch")
+        if self.r.grasps:
+            self.enter(Phase.GRASP)
+            self.emit(Grasp(self.r, self.side))
+        else:
+            self.finish(Status.REACHED)
+
+    def start_haptic(self) -> None:
+        p = self.p
+        place = self.s.place_in_world
+        assert place is not None  # set when the memory reach started
+        o = self.senses.body.root2world[:3, 3]
+        toward_body = float(np.arctan2(o[1] - place[1], o[0] - place[0]))  # the spiral starts on the near side
+        offsets = spiral_offsets(p.haptic_pitch_m, p.haptic_spacing_m, p.haptic_radius_m, toward_body)
+        self.enter(Phase.HAPTIC_SEARCH)
+        self.s = replace(self.s, haptic_offsets=tuple((float(a), float(b)) for a, b in offsets), search_index=-1)
+        self.next_feel()
+
+    def next_feel(self) -> bool:
+        i = self.s.search_index + 1
+        if i >= len(self.s.haptic_offsets):
+            return False
+        self.s = replace(self.s, search_index=i)
+        place = self.s.place_in_world
+        assert place is not None
+        self.emit(FeelAt(self.r.target_id, self.side, place, self.s.haptic_offsets[i], i))
+        return True
+
+    def haptic(self) -> None:
+        if self.senses.seen_now(self.r.target_id) is not None:  # the lights came back on
+            self.start_visual(score_retarget=True)
+            return
+        if self.touched_target():
+            self.found_by_touch()
+        elif self.t >= self.s.t_phase + self.p.haptic_budget_s - EPS_TIME:
+            self.note("haptic_budget")
+            self.finish(Status.NOT_FOUND)
+        elif self.arm_done() and not self.next_feel():
+            self.note("haptic_searched")
+            self.finish(Status.NOT_FOUND)
 
     def look_around(self) -> None:
         s = self.s
@@ -518,6 +580,8 @@ class _Step:
                     self.finish(nxt)
         elif ph == Phase.SEARCH:
             self.search()
+        elif ph == Phase.HAPTIC_SEARCH:
+            self.haptic()
         elif ph in (Phase.GRASP, Phase.LIFT, Phase.DRINK, Phase.CARRY, Phase.PLACE, Phase.RELEASE):
             self.hold_rules(ph)
 

@@ -25,6 +25,7 @@ from ..behaviour.commands import (
     AddNote,
     Command,
     EnterPhase,
+    FeelAt,
     Finish,
     Grasp,
     Lean,
@@ -47,6 +48,7 @@ from ..behaviour.grasp import (
     perceived_grasp_point,
     remembered_grasp_point,
 )
+from ..behaviour.haptic import palm_point
 from ..behaviour.orienting import CAPTURE_HOLD_S, Orient, orient
 from ..behaviour.params import BehaviourParams
 from ..behaviour.phases import Phase, ReachRequest, Status
@@ -932,6 +934,8 @@ class Agent:
             self._grasp(c, t)
         elif isinstance(c, MoveHeld):
             self._move_held(c, t)
+        elif isinstance(c, FeelAt):
+            self._feel_at(c, t)
         elif isinstance(c, Release):
             oid = st.held.get(c.side)
             if oid is not None:
@@ -1475,6 +1479,34 @@ class Agent:
         )
         self._note_hand_onset(t)
         self._start_grip(side, t)
+
+    def _feel_at(self, c: FeelAt, t: float) -> None:
+        """One movement of the haptic search (docs/touch.md): the palm to the search point, level,
+        at the object's remembered height but with the hand above the support's top (as seen
+        before the dark); guided by the body sense (the visual model's accuracy, no corrective
+        look). The path is planned around what the agent knows except the target: the hand is
+        meant to bump into it, and the contact guard stops it there."""
+        st, motor = self.state, self.state.motor
+        oid, side = c.target_id, c.side
+        believed = self.believed_in_world(oid)
+        z_obj = float(c.centre[2] if believed is None else believed[2])
+        support = self.world.support_height((c.centre[0], c.centre[1], z_obj), exclude=oid)
+        p = palm_point(c.centre, c.offset, z_obj, support, self.hand_radius_m, self.params.haptic_clearance_m)
+        F = st.frames2world
+        res, aim = self._solve_clear(p, F, side, "visual", self.params.corrector, oid)
+        if res.q is None:
+            return  # out of reach: the policy goes on to the next point
+        motor.goal_surface = None
+        motor.goal_in_world, motor.goal_status = aim, motor.goal_status_of(res, aim, F, side)
+        dist = float(np.linalg.norm(self.hand_point_in_world(side) - aim))
+        sh2w = shoulder2world(self.model, F, side)
+        known = set(self.memory.known_ids())
+        obstacles = self.world.geometry.near(
+            sh2w[:3, 3], self.name, known_ids=known, exclude_ids=self._held_ids() + (oid,)
+        )
+        status = motor.plan_arm(t, side, res.q, motor.fitts(dist), st.q, shoulder2world=sh2w, obstacles=obstacles)
+        self.arm_plans.append((float(t), side, status))
+        self._note_hand_onset(t)
 
     def _gaze_point(self, p_in_world: np.ndarray, t: float) -> None:
         """Start a gaze shift to a world point (human timing: see eyehand.behaviour.gaze)."""

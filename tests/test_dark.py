@@ -1,0 +1,118 @@
+"""Reaching without sight: a memory reach, then a haptic search until touch finds the object or the
+budget ends (docs/touch.md); the hand never goes through the table (the collision queries)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eyehand.behaviour.haptic import palm_point, spiral_offsets
+from eyehand.behaviour.params import BehaviourParams
+from eyehand.body import shoulder2world
+from eyehand.collision import Obstacles, arm_capsules, capsule_clearance
+from eyehand.scenarios.loader import build_world, duration, load
+
+
+def test_spiral_covers_the_disc_without_gaps():
+    p = BehaviourParams()
+    off = spiral_offsets(p.haptic_pitch_m, p.haptic_spacing_m, p.haptic_radius_m, 0.3)
+    assert np.allclose(off[0], 0.0)
+    r = np.linalg.norm(off, axis=1)
+    assert r.max() <= p.haptic_radius_m + 1e-12 and np.all(np.diff(r) >= -1e-12)  # outward
+    steps = np.linalg.norm(np.diff(off, axis=0), axis=1)
+    assert steps.max() <= 1.3 * p.haptic_spacing_m
+    # every place within the radius is within a hand's reach (3 cm hand + 3.5 cm glass) of the path
+    g = np.stack(np.meshgrid(np.linspace(-0.14, 0.14, 29), np.linspace(-0.14, 0.14, 29)), -1).reshape(-1, 2)
+    g = g[np.linalg.norm(g, axis=1) <= p.haptic_radius_m - 0.01]
+    a, b = off[:-1], off[1:]
+    ab = b - a
+    u = np.clip(np.einsum("gij,ij->gi", g[:, None] - a[None], ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
+    d = np.linalg.norm(g[:, None] - (a[None] + u[..., None] * ab[None]), axis=2).min(axis=1)
+    assert d.max() < 0.065
+
+
+def test_palm_point_stays_above_the_support():
+    p = palm_point((0.2, 0.5, 0.73), (0.01, -0.02), object_z=0.73, support_top=0.72, hand_radius=0.03, clearance=0.015)
+    np.testing.assert_allclose(p, [0.21, 0.48, 0.765])
+    p = palm_point((0.2, 0.5, 0.78), (0.0, 0.0), object_z=0.78, support_top=0.72, hand_radius=0.03, clearance=0.015)
+    assert p[2] == pytest.approx(0.78)
+    with pytest.raises(ValueError, match="offset"):
+        palm_point((0, 0, 0), (np.nan, 0.0), 0.0, 0.0, 0.03, 0.01)
+
+
+def run_dark(seed: int, data=None):
+    """bar-dark with ``seed``: (request, world, min clearance of alice's arms to the table (m),
+    whether any look happened in the dark)."""
+    data = load("bar-dark") if data is None else data
+    w = build_world(data, seed=seed, record=False, score_events=False)
+    alice = w.agents["alice"]
+    table = w.object_named("table").object_id
+    seen_in_dark = []
+    worst = np.inf
+    n0 = None
+    while w.time < duration(data) - 1e-9:
+        w.step()
+        if w.time > 1.0 + 1e-9:
+            n0 = alice.state.n_renderings if n0 is None else n0
+        obs = Obstacles.from_scene(w.scene, ids=[table])
+        for side in ("right", "left"):
+            chain = alice.state.motor.chain(side)
+            sh2w = shoulder2world(alice.model, alice.state.frames2world, side)
+            P0, P1, R = arm_capsules(alice.model, side, sh2w, alice.q[chain.joint_indices])
+            worst = min(worst, float(capsule_clearance(P0.reshape(-1, 3), P1.reshape(-1, 3), R, obs).min()))
+        r = alice.requests[0] if alice.requests else None
+        if r is not None and r.done:
+            break
+    seen_in_dark.append(alice.state.n_renderings - (n0 or 0))
+    return alice.requests[0], w, worst, seen_in_dark[0]
+
+
+def _check(r, w, worst, looks, budget):
+    assert r.status in ("reached", "not_found"), (r.status, r.phases(), r.notes)
+    assert looks == 0  # no look in the dark: nothing entered memory by sight
+    assert worst >= -0.0011, worst  # the contact guard's tolerance: no penetration of the table
+    if r.status == "reached":
+        assert "found_by_touch" in r.notes
+        touch = [e for e in w.agents["alice"].touches if e.object_id == w.object_named("glass").object_id]
+        assert touch and touch[-1].time <= r.ended_at + 1e-9
+        return touch[-1].time - r.requested_at
+    starts = [t for t, ph in r.timeline if ph.value == "haptic_search"]
+    assert starts and r.ended_at <= starts[0] + budget + 0.05
+    return None
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_bar_dark_reach_ends_by_touch_or_budget(seed):
+    r, w, worst, looks = run_dark(seed)
+    t = _check(r, w, worst, looks, BehaviourParams().haptic_budget_s)
+    assert t is not None  # the scene's glass is within the spiral: found
+
+
+def test_glass_out_of_the_spiral_is_not_found_within_the_budget():
+    data = load("bar-dark")
+    for e in data["events"]:
+        if e["do"] == "move":
+            e["to"] = [-0.25, 0.75, 0.78]  # 50 cm away: beyond the search
+    r, w, worst, looks = run_dark(0, data)
+    assert r.status == "not_found"
+    _check(r, w, worst, looks, BehaviourParams().haptic_budget_s)
+    assert r.phases()[-2:] == ["haptic_search", "done"]
+
+
+def test_bar_dark_over_20_seeds_median_time_to_touch():
+    """About 14 s: every reach ends reached by touch or not_found within the budget, none through
+    the table; the median time from the request to the touch is printed."""
+    times, searched, worst_all = [], 0, np.inf
+    for seed in range(20):
+        r, w, worst, looks = run_dark(seed)
+        t = _check(r, w, worst, looks, BehaviourParams().haptic_budget_s)
+        searched += "haptic_search" in r.phases()
+        worst_all = min(worst_all, worst)
+        if t is not None:
+            times.append(t)
+    print(
+        f"bar-dark, 20 seeds: {len(times)} reached by touch ({searched} of the 20 reaches went on to a haptic "
+        f"search), median time to touch {np.median(times):.3f} s (request to touch; "
+        f"range {min(times):.3f}-{max(times):.3f} s); least arm-table clearance {1000 * worst_all:.1f} mm"
+    )
+    assert len(times) >= 18
