@@ -68,3 +68,13 @@ def test_vision_and_fall_script_entries_are_checked():
     w, _ = _bar()
     with pytest.raises(ValueError, match="nobody"):
         w.set_vision(False, agent="nobody")
+
+
+def test_hearing_cost_benchmark_reports_the_stage_and_both_totals():
+    from eyehand.bench.crowd import hearing_cost
+
+    r = hearing_cost(n_agents=4, seconds=1.0, repeats=1)
+    assert r["sounds_per_run"] == 1 and r["heard_per_run"] >= 4  # every agent hears the sound
+    assert r["hearing_us_per_agent_tick"] > 0.0
+    assert r["stages_us_per_agent_tick"]["without"]["hearing"] == 0.0
+    assert set(r["total_us_per_agent_tick"]) == {"with", "without"}

@@ -350,6 +350,10 @@ class _Step:
         if not s.arm_started:
             if not self.hand_may_start():
                 return  # the eye leads: the hand waits for the saccade
+            if senses.memory.believed(oid) is None:  # forgotten while the eyes went to it: look for it
+                self.note("forgotten")
+                self.start_search()
+                return
             if not body.vision_on:
                 self.emit(ReachFromMemory(oid, self.side))
                 self.s = replace(self.s, arm_started=True)

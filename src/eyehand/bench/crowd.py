@@ -5,7 +5,11 @@ and motion (trajectories, gaze, forward kinematics). Built-in renderer, passive 
 
 The cost curve (default sizes 10, 100, 300, 1000, 3000 in one run), the ratio of the cost per
 agent-tick at 1000 agents to that at 100 per stage (``flatness_1000_over_100``: flat within 2x is
-the goal), the largest measured crowd that holds real time, and the resident memory per agent."""
+the goal), the largest measured crowd that holds real time, and the resident memory per agent.
+
+:func:`hearing_cost` (``python -m eyehand.bench.crowd hearing``): the crowd at 100 agents with a
+sound every second against the same crowd without, alternating; the hearing stage's own cost per
+agent-tick and both totals (docs/hearing.md#hearing-cost)."""
 
 from __future__ import annotations
 
@@ -18,8 +22,14 @@ import numpy as np
 
 from ..validate import TIME_EPS
 
+SOUND_DB, SOUND_S = 70.0, 0.3  # the hearing variant's sounds: a glass set down hard somewhere in the room
 
-def _one(n_agents: int, seconds: float, seed: int = 0, warmup: float = 0.25) -> dict:
+
+def _one(
+    n_agents: int, seconds: float, seed: int = 0, warmup: float = 0.25, sound_every_s: float | None = None
+) -> dict:
+    """One crowd run; with ``sound_every_s`` an impact sound (``SOUND_DB`` at 1 m, no source: it
+    enters no memory but turns heads) at a seeded place among the agents, that often."""
     from ..scenarios import build_world, load
 
     data = load("bar-crowd", agents=n_agents, seed=seed)
@@ -32,11 +42,21 @@ def _one(n_agents: int, seconds: float, seed: int = 0, warmup: float = 0.25) -> 
     for k in w.stage_seconds:
         w.stage_seconds[k] = 0.0
     renders0 = sum(a.n_renderings for a in w.agents.values())
+    heard0 = sum(len(a.heard) for a in w.agents.values())
     tick_times = []
     n_ticks = round(seconds / w.dt)
+    rng = np.random.default_rng(seed + 1)
+    roots = np.array([a.root2world[:3, 3] for a in w.agents.values()])
+    lo, hi = roots.min(axis=0) - 1.0, roots.max(axis=0) + 1.0
+    next_sound, n_sounds = w.time, 0
     t0 = time.perf_counter()
     for _ in range(n_ticks):
         s = time.perf_counter()
+        if sound_every_s is not None and w.time >= next_sound - TIME_EPS:
+            p = rng.uniform(lo, hi)
+            w.emit_sound(SOUND_DB, SOUND_S, position=(float(p[0]), float(p[1]), 0.75), kind="impact")
+            next_sound += sound_every_s
+            n_sounds += 1
         w.step()
         tick_times.append(time.perf_counter() - s)
     wall = time.perf_counter() - t0
@@ -61,6 +81,8 @@ def _one(n_agents: int, seconds: float, seed: int = 0, warmup: float = 0.25) -> 
         "us_per_agent_tick_total": 1e6 * wall / agent_ticks,
         "reached": statuses.count("reached"),
         "requests_done": len(statuses),
+        "sounds": n_sounds,
+        "heard": sum(len(a.heard) for a in w.agents.values()) - heard0,
         # freed memory of a smaller crowd run before may be reused, so the growth is a lower bound
         "rss_mb": rss1,
         "rss_kb_per_agent": 1024.0 * (rss1 - rss0) / n_agents,
@@ -108,6 +130,36 @@ def long_run(n_agents: int = 100, minutes: float = 10.0, seed: int = 0, reach_ev
         "rss_samples": samples,
         "requests_done": len(done),
         "reached": sum(r.status.value == "reached" for r in done),
+    }
+
+
+def hearing_cost(
+    n_agents: int = 100, seconds: float = 3.0, sound_every_s: float = 1.0, repeats: int = 3, seed: int = 0
+) -> dict:
+    """The crowd with a sound every ``sound_every_s`` against the same crowd without, alternating
+    (``repeats`` runs each, medians): the hearing stage's own cost per agent-tick (propagation to
+    every agent, level, masking, localisation, orienting, memory) and the total per agent-tick."""
+    runs: dict[str, list] = {"without": [], "with": []}
+    for _ in range(repeats):
+        runs["without"].append(_one(n_agents, seconds, seed))
+        runs["with"].append(_one(n_agents, seconds, seed, sound_every_s=sound_every_s))
+
+    total = {k: float(np.median([r["us_per_agent_tick_total"] for r in v])) for k, v in runs.items()}
+    return {
+        "benchmark": "crowd_hearing",
+        "agents": n_agents,
+        "simulated_s_per_run": seconds,
+        "sound_every_s": sound_every_s,
+        "repeats": repeats,
+        "sounds_per_run": runs["with"][0]["sounds"],
+        "heard_per_run": runs["with"][0]["heard"],
+        "hearing_us_per_agent_tick": float(np.median([r["us_per_agent_tick"]["hearing"] for r in runs["with"]])),
+        "total_us_per_agent_tick": total,
+        "total_ratio_with_over_without": total["with"] / total["without"],
+        "stages_us_per_agent_tick": {
+            k: {s: float(np.median([r["us_per_agent_tick"][s] for r in v])) for s in v[0]["us_per_agent_tick"]}
+            for k, v in runs.items()
+        },
     }
 
 
@@ -161,3 +213,29 @@ def print_table(result: dict) -> None:
         f = result["flatness_1000_over_100"]
         print("cost per agent-tick, 1000 agents / 100 agents: " + ", ".join(f"{k} {v:.2f}x" for k, v in f.items()))
     print(f"largest measured crowd in real time: {result.get('largest_realtime_agents', 0)} agents")
+
+
+def print_hearing(result: dict) -> None:
+    r = result
+    print(
+        f"bar-crowd, {r['agents']} agents, a {SOUND_DB:g} dB sound every {r['sound_every_s']:g} s "
+        f"({r['sounds_per_run']} sounds, {r['heard_per_run']} hearings a run), medians of {r['repeats']} "
+        f"alternating runs of {r['simulated_s_per_run']:g} s"
+    )
+    t = r["total_us_per_agent_tick"]
+    print(f"hearing stage: {r['hearing_us_per_agent_tick']:.2f} us/agent-tick")
+    print(
+        f"total: {t['with']:.1f} us/agent-tick with sounds, {t['without']:.1f} without "
+        f"({100 * (r['total_ratio_with_over_without'] - 1):+.1f}%)"
+    )
+    for k, v in r["stages_us_per_agent_tick"].items():
+        print(f"  {k:>8}: " + ", ".join(f"{s} {x:.1f}" for s, x in v.items()))
+
+
+if __name__ == "__main__":  # python -m eyehand.bench.crowd [hearing]
+    import sys
+
+    if sys.argv[1:2] == ["hearing"]:
+        print_hearing(hearing_cost())
+    else:
+        print_table(run())

@@ -46,7 +46,7 @@ from .script import Script
 from .sounds import SoundField
 from .telemetry import Telemetry
 
-STAGES = ("vision", "memory", "behaviour", "motion", "scene")
+STAGES = ("vision", "memory", "behaviour", "motion", "scene", "hearing")
 GRASP_CONTACT_M = 0.03  # a closing hand holds an object when its palm is this close to the object's surface
 SUPPORT_SLACK_M = 0.03  # a released object settles on a surface at most this far below its base
 SET_DOWN_DB = 60.0  # a glass set down on a table, dB SPL at 1 m (a clink; bar-clink's barman sets it down at 70)
@@ -544,7 +544,10 @@ class World:
         t = self.time
         cost = self.stage_seconds
         self.script.run_due(t)
-        self.sounds.deliver(self, t)
+        if self.sounds.sounds:  # propagation, localisation, orienting, memory of what was heard
+            th = _clock()
+            self.sounds.deliver(self, t)
+            cost["hearing"] += _clock() - th
         agents = list(self._agents.values())
         self._perceive(self._looking(self.scheduler.due(self.steps)), t)
         self.geometry.tick(t)
