@@ -26,10 +26,15 @@ SOUND_DB, SOUND_S = 70.0, 0.3  # the hearing variant's sounds: a glass set down 
 
 
 def _one(
-    n_agents: int, seconds: float, seed: int = 0, warmup: float = 0.25, sound_every_s: float | None = None
+    n_agents: int,
+    seconds: float,
+    seed: int = 0,
+    warmup: float = 0.25,
+    sound_every_s: float | None = None,
+    sound_db: float = SOUND_DB,
 ) -> dict:
-    """One crowd run; with ``sound_every_s`` an impact sound (``SOUND_DB`` at 1 m, no source: it
-    enters no memory but turns heads) at a seeded place among the agents, that often."""
+    """One crowd run; with ``sound_every_s`` an impact sound (``sound_db`` at 1 m, no source: it
+    enters no memory, but a loud one turns heads) at a seeded place among the agents, that often."""
     from ..scenarios import build_world, load
 
     data = load("bar-crowd", agents=n_agents, seed=seed)
@@ -54,7 +59,7 @@ def _one(
         s = time.perf_counter()
         if sound_every_s is not None and w.time >= next_sound - TIME_EPS:
             p = rng.uniform(lo, hi)
-            w.emit_sound(SOUND_DB, SOUND_S, position=(float(p[0]), float(p[1]), 0.75), kind="impact")
+            w.emit_sound(sound_db, SOUND_S, position=(float(p[0]), float(p[1]), 0.75), kind="impact")
             next_sound += sound_every_s
             n_sounds += 1
         w.step()
@@ -134,15 +139,23 @@ def long_run(n_agents: int = 100, minutes: float = 10.0, seed: int = 0, reach_ev
 
 
 def hearing_cost(
-    n_agents: int = 100, seconds: float = 3.0, sound_every_s: float = 1.0, repeats: int = 3, seed: int = 0
+    n_agents: int = 100,
+    seconds: float = 3.0,
+    sound_every_s: float = 1.0,
+    repeats: int = 3,
+    seed: int = 0,
+    sound_db: float = SOUND_DB,
 ) -> dict:
     """The crowd with a sound every ``sound_every_s`` against the same crowd without, alternating
     (``repeats`` runs each, medians): the hearing stage's own cost per agent-tick (propagation to
-    every agent, level, masking, localisation, orienting, memory) and the total per agent-tick."""
+    every agent, level, masking, localisation, orienting, memory) and the total per agent-tick.
+    A loud sound (``SOUND_DB``, 70 dB) turns every head in the room and raises attention (more
+    looks): the total then measures that behaviour too; a quiet one (40 dB: heard within 10 m,
+    below the orienting levels) measures hearing alone."""
     runs: dict[str, list] = {"without": [], "with": []}
     for _ in range(repeats):
         runs["without"].append(_one(n_agents, seconds, seed))
-        runs["with"].append(_one(n_agents, seconds, seed, sound_every_s=sound_every_s))
+        runs["with"].append(_one(n_agents, seconds, seed, sound_every_s=sound_every_s, sound_db=sound_db))
 
     total = {k: float(np.median([r["us_per_agent_tick_total"] for r in v])) for k, v in runs.items()}
     return {
@@ -150,6 +163,7 @@ def hearing_cost(
         "agents": n_agents,
         "simulated_s_per_run": seconds,
         "sound_every_s": sound_every_s,
+        "sound_db": sound_db,
         "repeats": repeats,
         "sounds_per_run": runs["with"][0]["sounds"],
         "heard_per_run": runs["with"][0]["heard"],
@@ -218,7 +232,7 @@ def print_table(result: dict) -> None:
 def print_hearing(result: dict) -> None:
     r = result
     print(
-        f"bar-crowd, {r['agents']} agents, a {SOUND_DB:g} dB sound every {r['sound_every_s']:g} s "
+        f"bar-crowd, {r['agents']} agents, a {r['sound_db']:g} dB sound every {r['sound_every_s']:g} s "
         f"({r['sounds_per_run']} sounds, {r['heard_per_run']} hearings a run), medians of {r['repeats']} "
         f"alternating runs of {r['simulated_s_per_run']:g} s"
     )
@@ -235,7 +249,8 @@ def print_hearing(result: dict) -> None:
 if __name__ == "__main__":  # python -m eyehand.bench.crowd [hearing]
     import sys
 
-    if sys.argv[1:2] == ["hearing"]:
-        print_hearing(hearing_cost())
+    if sys.argv[1:2] == ["hearing"]:  # then optionally the levels, dB at 1 m (default 70 and 40)
+        for level in [float(v) for v in sys.argv[2:]] or [SOUND_DB, 40.0]:
+            print_hearing(hearing_cost(sound_db=level))
     else:
         print_table(run())
