@@ -116,3 +116,103 @@ def test_bar_dark_over_20_seeds_median_time_to_touch():
         f"range {min(times):.3f}-{max(times):.3f} s); least arm-table clearance {1000 * worst_all:.1f} mm"
     )
     assert len(times) >= 18
+
+
+# --- the policy's rules without sight, as a table (no world) -----------------------------------
+from dataclasses import dataclass, field  # noqa: E402
+
+from eyehand.behaviour import commands as C  # noqa: E402
+from eyehand.behaviour import policy  # noqa: E402
+from eyehand.behaviour.phases import Phase, ReachRequest  # noqa: E402
+from eyehand.behaviour.senses import BodySense  # noqa: E402
+from eyehand.memory.base import Belief, Visibility  # noqa: E402
+
+TARGET = 7
+
+
+@dataclass
+class _Mem:
+    beliefs: dict = field(default_factory=dict)
+
+    def believed(self, object_id):
+        return self.beliefs.get(object_id)
+
+
+@dataclass
+class _Senses:
+    time: float
+    memory: _Mem
+    body: BodySense
+    attention: str = "passive"
+    percept_time: float | None = 0.4
+
+    def seen_now(self, object_id):
+        return None
+
+    def object_id(self, name):
+        return TARGET
+
+
+def _senses(t, known=True, **kw):
+    base = dict(
+        eye2world=np.eye(4),
+        root2world=np.eye(4),
+        dominant_hand="right",
+        gaze_settled=True,
+        gaze_settled_at=0.5,
+        gaze_onset=0.3,
+        gaze_landed_at=0.45,
+        gaze_latency=0.2,
+        gaze_in_chest=(0.0, 0.0),
+        arm_plan=(0.5, 0.5),
+        goal_status=None,
+        goal_foveal=False,
+        plan_miss_m=None,
+        spine_planned=False,
+        spine_plan_end=None,
+        vision_on=False,
+    )
+    base.update(kw)
+    b = Belief(TARGET, np.array([0.2, 0.5, -0.3]), 0.4, 0.6, np.array([0.0, 1.0, 0.0]), 50, Visibility.NOT_SEEN)
+    return _Senses(t, _Mem({TARGET: b} if known else {}), BodySense(**base))
+
+
+def _state(phase, **kw):
+    r = ReachRequest(agent="a", target="glass", target_id=TARGET, requested_at=0.2, hand="right")
+    kw.setdefault("arm_started", True)
+    return policy.ReachState(request=r, phase=phase, t_phase=0.5, hand="right", place_in_world=(0.2, 0.5, -0.3), **kw)
+
+
+def test_dark_memory_reach_ends_in_a_haptic_search():
+    st, cmds = policy.step(_state(Phase.MEMORY_REACH), _senses(1.1), P0)
+    assert st.phase == Phase.HAPTIC_SEARCH
+    feel = [c for c in cmds if isinstance(c, C.FeelAt)]
+    assert len(feel) == 1 and feel[0].index == 0 and feel[0].offset == (0.0, 0.0)
+    assert len(st.haptic_offsets) == len(spiral_offsets(P0.haptic_pitch_m, P0.haptic_spacing_m, P0.haptic_radius_m))
+    # the arm still moving: wait
+    st2, cmds2 = policy.step(_state(Phase.MEMORY_REACH), _senses(0.8), P0)
+    assert st2.phase == Phase.MEMORY_REACH and cmds2 == ()
+
+
+def test_touch_ends_the_search_reached_and_the_budget_not_found():
+    offs = tuple((0.01 * i, 0.0) for i in range(5))
+    s0 = _state(Phase.HAPTIC_SEARCH, haptic_offsets=offs, search_index=1)
+    st, cmds = policy.step(s0, _senses(1.2, last_touch=(1.15, TARGET, "right"), arm_plan=(1.0, 0.5)), P0)
+    assert st.request is None and [c.status for c in cmds if isinstance(c, C.Finish)] == ["reached"]
+    assert any(isinstance(c, C.AddNote) and c.note == "found_by_touch" for c in cmds)
+    # a touch of something else (the table) does not end it; the arm done: the next point
+    st, cmds = policy.step(s0, _senses(1.6, last_touch=(1.15, 99, "right"), arm_plan=(1.0, 0.5)), P0)
+    assert st.search_index == 2 and [c.index for c in cmds if isinstance(c, C.FeelAt)] == [2]
+    st, cmds = policy.step(s0, _senses(0.5 + P0.haptic_budget_s, arm_plan=(1.0, 0.5)), P0)
+    assert [c.status for c in cmds if isinstance(c, C.Finish)] == ["not_found"]
+    assert any(isinstance(c, C.Retract) for c in cmds)
+
+
+def test_target_forgotten_before_the_hand_starts_is_searched_for():
+    s0 = _state(Phase.MEMORY_REACH, arm_started=False)
+    st, cmds = policy.step(s0, _senses(1.0, known=False, vision_on=True, arm_plan=None), P0)
+    assert st.phase == Phase.SEARCH and not any(isinstance(c, C.ReachFromMemory) for c in cmds)
+    assert any(isinstance(c, C.AddNote) and c.note == "forgotten" for c in cmds)
+
+
+P0 = BehaviourParams()
