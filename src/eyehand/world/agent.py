@@ -25,6 +25,7 @@ from ..behaviour.commands import (
     AddNote,
     Command,
     EnterPhase,
+    FeelAt,
     Finish,
     Grasp,
     Lean,
@@ -47,6 +48,7 @@ from ..behaviour.grasp import (
     perceived_grasp_point,
     remembered_grasp_point,
 )
+from ..behaviour.haptic import palm_point
 from ..behaviour.orienting import CAPTURE_HOLD_S, Orient, orient
 from ..behaviour.params import BehaviourParams
 from ..behaviour.phases import Phase, ReachRequest, Status
@@ -62,7 +64,7 @@ from ..body import (
     shoulder2world,
 )
 from ..collision import arm_capsules, capsule_clearance, capsule_distances, closest_contacts, path_clearance
-from ..hearing import AuditoryObservation, HearingParams
+from ..hearing import AuditoryObservation, HearingParams, heard_covariance
 from ..memory.base import MemoryModel
 from ..motion import grip
 from ..motion.gait import WalkPlan, cadence, plan_walk, walk_pose
@@ -130,6 +132,28 @@ class HeardEvent:
     object_id: int
 
 
+class TouchKind(StrEnum):
+    TOUCH = "touch"
+
+
+@dataclass(frozen=True)
+class TouchEvent:
+    """A hand touched an object, as an event for listeners (``events.csv``, the viewer): when,
+    what, with which hand segment, where the hand felt it (world m; None for an object too big to
+    be felt whole, such as a table: the touch then says only what it is), and how (``guard``: the
+    contact guard stopped the hand; ``grasp``: the hand closed on it)."""
+
+    time: float
+    kind: TouchKind
+    object_id: int
+    segment: str
+    felt_at: tuple[float, float, float] | None
+    how: str
+
+
+TOUCH_SIGMA_M = 0.005  # a touched object's felt place (docs/touch.md)
+FEEL_WHOLE_M = 0.2  # objects with a bounding radius up to this are felt whole (a glass, a bottle)
+MAX_TOUCHES = 10_000  # kept for summary.json
 GAZE_POINT_TOLERANCE_M = 0.05  # a tracked target that moved less than this is not re-fixated
 DEFAULT_HALF_WIDTH_M = 0.04  # an object the agent never measured: a hand-sized thing to grasp
 MAX_HEARD = 10_000  # heard sounds kept for summary.json
@@ -292,6 +316,9 @@ class Agent:
         if not isinstance(self.hearing, HearingParams):
             raise ValueError(f"hearing must be a HearingParams, got {hearing!r}")
         self.heard: list = []  # (AuditoryObservation, heard place in world (3,)), for summary.json
+        self.touches: list[TouchEvent] = []  # what the hands touched, for summary.json
+        self.touch_rng = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
+        self._last_hand_touch: tuple[float, int, Side] | None = None
         self.requests: list[ReachRequest] = []
         self.followups: list[ReachRequest] = []  # a drink or put-down waiting for the pick-up under way
         self.events: list = []  # (time, kind, object_name) of non-body objects, for summary.json
@@ -738,6 +765,8 @@ class Agent:
             spine_plan_end=motor.spine_plan_end,
             held=tuple(sorted(st.held.items())),
             grasp_result=st.grasp_result,
+            last_touch=self._last_hand_touch,
+            vision_on=self.world.vision_on(self.name),
         )
         return AgentSenses(
             t,
@@ -905,6 +934,8 @@ class Agent:
             self._grasp(c, t)
         elif isinstance(c, MoveHeld):
             self._move_held(c, t)
+        elif isinstance(c, FeelAt):
+            self._feel_at(c, t)
         elif isinstance(c, Release):
             oid = st.held.get(c.side)
             if oid is not None:
@@ -1054,6 +1085,8 @@ class Agent:
                 ev = ContactEvent(float(lo), seg, oid, float(-c.min()), oid in set(self.memory.known_ids()))
                 self.contacts.append(ev)  # one event per touch, not one per tick it lasts
                 self.world.notify_event(self.name, ev, self.world.name_of(oid))
+                if ARM_SEGMENTS[int(k)] == "hand":
+                    self.touch(float(lo), oid, seg, "guard")
             forward_kinematics(self.model, st.q, st.root2world, out=st.frames2world)
             st.eye2world = eye2world(self.model, st.frames2world)
 
@@ -1159,6 +1192,7 @@ class Agent:
         if res != "held":
             st.opening[c.side] = (float(t), float(st.aperture[c.side]))
             return
+        self.touch(float(t), c.request.target_id, "hand_r" if c.side == "right" else "hand_l", "grasp")
         # where the object's base and top are in the hand, as the agent knows them: the palm
         # (proprioception) is the grasp standoff off the object's side, the centre a perceived half-width further
         # from the shoulder, at the palm's height (the grasp is at mid-height); the height its eye
@@ -1427,7 +1461,9 @@ class Agent:
     def _reach_from_memory(self, object_id: int, side: Side, t: float) -> None:
         st, motor = self.state, self.state.motor
         p_aim = self.believed_in_world(object_id)
-        if self.params.sample_memory:
+        sense_of = getattr(self.memory, "sense_of", None)
+        heard = sense_of is not None and sense_of(object_id) == "heard"
+        if self.params.sample_memory and not heard:  # a heard place: toward it (its spread is the ear's)
             s = self.memory.sample_position(object_id, self.rng, t)
             if s is not None:
                 p_aim = apply(st.eye2world, np.asarray(s, dtype=float))
@@ -1443,6 +1479,34 @@ class Agent:
         )
         self._note_hand_onset(t)
         self._start_grip(side, t)
+
+    def _feel_at(self, c: FeelAt, t: float) -> None:
+        """One movement of the haptic search (docs/touch.md): the palm to the search point, level,
+        at the object's remembered height but with the hand above the support's top (as seen
+        before the dark); guided by the body sense (the visual model's accuracy, no corrective
+        look). The path is planned around what the agent knows except the target: the hand is
+        meant to bump into it, and the contact guard stops it there."""
+        st, motor = self.state, self.state.motor
+        oid, side = c.target_id, c.side
+        believed = self.believed_in_world(oid)
+        z_obj = float(c.centre[2] if believed is None else believed[2])
+        support = self.world.support_height((c.centre[0], c.centre[1], z_obj), exclude=oid)
+        p = palm_point(c.centre, c.offset, z_obj, support, self.hand_radius_m, self.params.haptic_clearance_m)
+        F = st.frames2world
+        res, aim = self._solve_clear(p, F, side, "visual", self.params.corrector, oid)
+        if res.q is None:
+            return  # out of reach: the policy goes on to the next point
+        motor.goal_surface = None
+        motor.goal_in_world, motor.goal_status = aim, motor.goal_status_of(res, aim, F, side)
+        dist = float(np.linalg.norm(self.hand_point_in_world(side) - aim))
+        sh2w = shoulder2world(self.model, F, side)
+        known = set(self.memory.known_ids())
+        obstacles = self.world.geometry.near(
+            sh2w[:3, 3], self.name, known_ids=known, exclude_ids=self._held_ids() + (oid,)
+        )
+        status = motor.plan_arm(t, side, res.q, motor.fitts(dist), st.q, shoulder2world=sh2w, obstacles=obstacles)
+        self.arm_plans.append((float(t), side, status))
+        self._note_hand_onset(t)
 
     def _gaze_point(self, p_in_world: np.ndarray, t: float) -> None:
         """Start a gaze shift to a world point (human timing: see eyehand.behaviour.gaze)."""
@@ -1533,6 +1597,37 @@ class Agent:
             )
             st.next_footstep_at += 0.5 / cadence(plan.peak_speed)  # two steps a stride
 
+    # ------------------------------------------------------------------ touch (docs/touch.md)
+    def touch(self, t: float, object_id: int, segment: str, how: str) -> TouchEvent | None:
+        """A hand segment touched ``object_id`` at ``t``: sensed. An object small enough to be
+        felt whole is felt at its place (within ``TOUCH_SIGMA_M``) and memory takes it in as a
+        touch (identity and place, small uncertainty); a larger one (a table) is only known to be
+        there. Tells the listeners (a :class:`TouchEvent`). Body segments are not touch targets."""
+        w = self.world
+        if object_id not in w.scene:
+            return None
+        obj = w.scene.get(object_id)
+        if obj.owner is not None:
+            return None
+        side: Side = "right" if segment.endswith("_r") else "left"
+        felt = None
+        if float(obj.mesh.radius) <= FEEL_WHOLE_M:
+            T = w.scene.pose(object_id)
+            p = T[:3, :3] @ np.asarray(obj.mesh.center) + T[:3, 3] + TOUCH_SIGMA_M * self.touch_rng.standard_normal(3)
+            felt = (float(p[0]), float(p[1]), float(p[2]))
+            observe_touched = getattr(self.memory, "observe_touched", None)
+            if observe_touched is not None:
+                E = self.state.eye2world
+                p_view = E[:3, :3].T @ (p - E[:3, 3])
+                events = observe_touched(object_id, p_view, t, TOUCH_SIGMA_M, eye2world=E) or ()
+                self._record_unless_delivered(events)
+        ev = TouchEvent(float(t), TouchKind.TOUCH, int(object_id), segment, felt, how)
+        if len(self.touches) < MAX_TOUCHES:
+            self.touches.append(ev)
+        self._last_hand_touch = (float(t), int(object_id), side)
+        w.notify_event(self.name, ev, obj.name)
+        return ev
+
     # ------------------------------------------------------------------ hearing
     def hear(self, obs: AuditoryObservation, head2world_R: np.ndarray, p_ears_in_world: np.ndarray) -> None:
         """One heard sound (from the world's sound field): keep it, tell the listeners, and turn
@@ -1549,6 +1644,30 @@ class Agent:
         )
         if o is not None:
             st.orient_pending = o
+        self._remember_heard(obs, head2world_R, p_heard)
+
+    def _remember_heard(self, obs: AuditoryObservation, head2world_R: np.ndarray, p_heard: np.ndarray) -> None:
+        """A heard object enters memory at the heard place, with the localisation's uncertainty
+        (docs/hearing.md#hearing-in-memory). Sounds of agents (speech, footsteps) and of no source
+        do not: their bodies are tracked by sight."""
+        observe_heard = getattr(self.memory, "observe_heard", None)
+        if observe_heard is None or obs.source_id <= 0 or obs.source in self.world.agents:
+            return
+        if obs.source_id not in self.world.scene:
+            return
+        E = self.state.eye2world
+        Rv = E[:3, :3]
+        p_view = Rv.T @ (p_heard - E[:3, 3])
+        R = Rv.T @ head2world_R
+        C = R @ heard_covariance(obs, self.hearing) @ R.T
+        events = observe_heard(obs.source_id, p_view, 0.5 * (C + C.T), obs.time, eye2world=E) or ()
+        self._record_unless_delivered(events)
+
+    def _record_unless_delivered(self, events) -> None:
+        sink = getattr(getattr(self.memory, "events", None), "sink", None)
+        if not getattr(sink, "delivers_to_agent", False):  # a memory the world did not make
+            for ev in events:
+                self.record_event(ev)
 
     def _orienting(self, t: float) -> None:
         st = self.state
@@ -1592,6 +1711,17 @@ class Agent:
                     "expected": e.expected,
                 }
                 for e in self.contacts
+            ]
+        if self.touches:  # what the hands touched (docs/touch.md)
+            out["touches"] = [
+                {
+                    "time": round(e.time, 6),
+                    "object": self.world.name_of(e.object_id),
+                    "segment": e.segment,
+                    "how": e.how,
+                    "felt_at": None if e.felt_at is None else [round(v, 4) for v in e.felt_at],
+                }
+                for e in self.touches
             ]
         if self.heard:  # only agents that heard something carry the key
             out["heard"] = [
