@@ -247,13 +247,14 @@ def test_replay_draws_the_touch_marker(drink, server):
     from eyehand.viewer.senses import TOUCH_SHOW_S, TOUCH_UNEXPECTED
 
     rec = load_recording(drink)
-    touch = [r for r in rows(drink / "senses.csv") if r["event"] == "contact"][0]
+    marked = [r for r in rows(drink / "senses.csv") if r["segment"] and r["x"]]  # touch marks, in order
+    k, touch = next((k, r) for k, r in enumerate(marked) if r["event"] == "contact")
     v = ReplayViewer(rec, server)
     t = float(touch["time"])
     for seek, on in ((t - 0.5, False), (t + 0.1, True), (min(t + TOUCH_SHOW_S + 0.1, rec.times[-1]), None)):
         v.commands.put("seek", seek)
         v.frame(0.0)
-        h = nodes(server).get("/senses/touch/t0")
+        h = nodes(server).get(f"/senses/touch/t{k}")
         if on is False:
             assert h is None or not h.visible
         elif on:
@@ -301,13 +302,14 @@ def test_live_viewer_marks_the_touch_where_the_run_recorded_it(drink, server):
     from eyehand.viewer.live import LiveViewer
     from eyehand.viewer.senses import TOUCH_UNEXPECTED
 
-    touch = [r for r in rows(drink / "senses.csv") if r["event"] == "contact"][0]
+    marked = [r for r in rows(drink / "senses.csv") if r["segment"] and r["x"]]  # touch marks, in order
+    k, touch = next((k, r) for k, r in enumerate(marked) if r["event"] == "contact")
     w = build_world(load("bar-drink"), record=False)
     v = LiveViewer(w, server, title="bar-drink")
     w.emit_sound(10.0, 0.1, source="glass")  # below the threshold (nobody turns): a row drained before the touch
     while w.time < float(touch["time"]) + 0.05:
         v.frame(1 / 15)  # 4 ticks a frame; drained every frame, so the touch comes after many drains
-    h = nodes(server)["/senses/touch/t0"]
+    h = nodes(server)[f"/senses/touch/t{k}"]
     assert h.visible and tuple(h.color) == TOUCH_UNEXPECTED
     assert np.allclose(h.position, point(touch), atol=1e-6)  # the same seed: the run's own point
     assert w.agents["alice"].contacts[0].time == pytest.approx(float(touch["time"]))

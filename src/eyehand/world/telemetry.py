@@ -59,7 +59,10 @@ SENSE_COLUMNS = (
   at the ears, ``kind``, ``confused`` (a front-back confusion: the referee's record);
 - ``contact`` (an arm stopped against something): ``object``, ``segment`` of the agent's body,
   ``x..z`` the touched point on the object's surface (world m, at the stopped posture),
-  ``depth_m`` how far the unguarded movement would have gone in, ``expected``.
+  ``depth_m`` how far the unguarded movement would have gone in, ``expected``;
+- ``touch`` (what a hand felt, the touch sense that feeds memory): ``object``, ``segment``,
+  ``x..z`` the felt place (empty for an object too big to be felt whole), ``kind`` how (``guard``
+  or ``grasp``), ``expected`` true.
 
 A sound is heard or not per agent: it was when that agent has a ``heard`` row with its index.
 """
@@ -119,9 +122,19 @@ def touch_fields(log: SenseLog, agent: str, ev, name: str | None) -> dict:
     return row
 
 
+def felt_fields(log: SenseLog, agent: str, ev, name: str | None) -> dict:
+    """What a hand felt (:class:`~eyehand.world.agent.TouchEvent`, the touch sense): the felt place
+    (empty for an object too big to be felt whole), the hand segment, and how (``guard``/``grasp``)."""
+    row: dict = {"object": name or "", "segment": str(ev.segment), "kind": str(ev.how), "expected": True}
+    if ev.felt_at is not None:
+        row.update(x=float(ev.felt_at[0]), y=float(ev.felt_at[1]), z=float(ev.felt_at[2]))
+    return row
+
+
 SENSE_EVENTS: dict[str, SenseFields] = {
     "heard": heard_fields,
     "contact": touch_fields,
+    "touch": felt_fields,
 }
 """Listener events that go to ``senses.csv``, by their kind, with the function that makes their
 row's fields. A new kind of sense event is one line here (a touch observation with the
