@@ -30,6 +30,7 @@ from ..validate import (
     check_rigid_transform,
 )
 from ..vision.observation import Observation
+from . import kernels as _k
 from .base import (
     REASONS,
     Belief,
@@ -165,6 +166,8 @@ class IconicMemory:
         )
         self._anchor2view = invert(self._view2anchor)
         self._last_look: float | None = None
+        self._unc_of: PositionUncertainty | None = None
+        self._unc = np.zeros(6)
         self._n = 0
         self._row: dict[int, int] = {}
         self._lut = np.full(64, -1, dtype=np.int64)  # id -> row, the vectorised twin of _row
@@ -242,9 +245,8 @@ class IconicMemory:
     def _set_pose(self, T: np.ndarray) -> None:
         self._view2anchor = T.copy()
         self._anchor2view = invert(T)
-        n = self._n
-        if n:
-            self._P_view[:n] = apply(self._anchor2view, self._P_anchor[:n])
+        if self._n:
+            _k.reexpress(self._anchor2view, self._P_anchor, self._P_view, self._n)
 
     def on_view_moved(self, old_eye2world: np.ndarray, new_eye2world: np.ndarray) -> None:
         """The view frame moved from ``old_eye2world`` to ``new_eye2world`` (the agent's own motion).
@@ -318,6 +320,24 @@ class IconicMemory:
             kw["layer"] = self.layer_of(int(oid))
         return MemoryEvent(t, kind, int(oid), self.agent, **kw)
 
+    def _unc_params(self) -> np.ndarray:
+        """The uncertainty model's parameters as the kernels read them (cached per model)."""
+        u = self.uncertainty
+        if self._unc_of is not u:
+            self._unc = np.array(
+                [
+                    u.sigma0_depth,
+                    u.k_depth,
+                    u.exponent,
+                    u.lateral_ratio,
+                    u.reference_distance,
+                    float(u.scale_with_distance),
+                ],
+                dtype=np.float64,
+            )
+            self._unc_of = u
+        return self._unc
+
     def _items_of(self, ids: np.ndarray) -> np.ndarray:
         """Item ids of the ids (itself for an object, the body's id for a segment, _OWN for the
         agent's own body); the lookup is asked once per id."""
@@ -369,167 +389,98 @@ class IconicMemory:
             pix = np.fromiter((o.pixel_count for o in observations), dtype=np.int64, count=k)
             cut = np.fromiter((o.cut for o in observations), dtype=np.int64, count=k)
             sig = np.array([o.sigma_in_view for o in observations], dtype=np.float64).reshape(k, 3)
+        ids = np.ascontiguousarray(ids, dtype=np.int64)
         items = self._items_of(ids)
-        mine = items == _OWN
-        if mine.any():  # the agent's own body is never an item of its memory
-            keep = ~mine
-            ids, sph, pix, times, cut, sig, items = (
-                ids[keep],
-                sph[keep],
-                pix[keep],
-                times[keep],
-                cut[keep],
-                sig[keep],
-                items[keep],
-            )
-            k = len(ids)
-            if k == 0:
-                return np.zeros(0, dtype=np.int64)
-        P_view = cartesian_from_spherical(sph)
-        M = self._view2anchor[:3, :3]
-        P_anchor = apply(self._view2anchor, P_view)
-        U_anchor = (P_view / sph[:, :1]) @ M.T
-        var = sig * sig  # (k, 3) variances of the new estimates along the view axes
         top = int(ids.max())
         if top >= len(self._lut):
             lut = np.full(max(2 * len(self._lut), top + 1), -1, dtype=np.int64)
             lut[: len(self._lut)] = self._lut
             self._lut = lut
-        rows = self._lut[ids]
-        old = rows >= 0
-        status = np.where(cut != 0, _PART, _SEEN).astype(np.int8)
-        obj = items == ids  # objects (not body segments): quality terms and the partial event
-        P_new = P_anchor.copy()  # the belief after this look (refined, not replaced, where cut)
-        S_new = np.zeros((k, 3, 3))
-        # body segments move with their bodies all the time: the paper's rule (last look replaces,
-        # age sigma only) is kept for them, and a crowd look of hundreds of them stays cheap
-        q_all = np.nonzero(obj & (cut != 0) | obj & (var.max(axis=1) > 0.0))[0] if k else np.zeros(0, np.int64)
-        if len(q_all):
-            S_new[q_all] = _rotate(M, var[q_all])
-
-        if old.any():
-            r = rows[old]
-            prev_status = self._status[r]
-            z = P_anchor[old]
-            disp = z - self._P_ref[r]
-            dn = np.linalg.norm(disp, axis=1)
-            age = np.maximum(times[old] - self._time[r], 0.0)
-            sd, sl = self.uncertainty.sigmas(age, self._dist[r])
-            with np.errstate(invalid="ignore", divide="ignore"):
-                dhat = np.where(dn[:, None] > 0.0, disp / dn[:, None], 0.0)
-            c = np.where(dn > 0.0, np.einsum("ij,ij->i", dhat, self._U_anchor[r]), 1.0)
-            var_along = sd * sd * c * c + sl * sl * (1.0 - c * c)
-            # objects: + the settled place's estimate quality + the new estimate's
-            q = np.nonzero(obj[old])[0]
-            if len(q):
-                dq = dhat[q]
-                var_along[q] += np.einsum("ni,nij,nj->n", dq, self._S_ref[r[q]], dq) + np.einsum(
-                    "ni,ni->n", (dq @ M) ** 2, var[old][q]
-                )
-            moved = dn > np.maximum(self.moved_min_distance, self.moved_n_sigma * np.sqrt(var_along))
-            again = (prev_status != _SEEN) & (prev_status != _PART)
-            ids_old = ids[old]
-            entering = (status[old] == _PART) & (prev_status != _PART) & obj[old]
-            for j in np.nonzero(again | moved | entering)[0]:  # only the objects with news
-                if again[j]:
-                    events.append(self._event(t, EventKind.SEEN_AGAIN, ids_old[j]))
-                if moved[j]:
-                    events.append(self._event(t, EventKind.MOVED, ids_old[j], displacement=float(dn[j])))
-                if entering[j]:
-                    events.append(self._event(t, EventKind.PARTIAL, ids_old[j]))
-            still = q[~moved[q]] if len(q) else q
-            cut_old = cut[old]
-            # settled place: refined along the view axes where the new estimate is much better
-            # (only a place settled from a cut view can gain that much)
-            ref_cut = still[self._ref_cut[r[still]]] if len(still) else still
-            if len(ref_cut):
-                rs = r[ref_cut]
-                self._P_ref[rs], self._S_ref[rs] = _refine(
-                    M, self._P_ref[rs], self._S_ref[rs], z[ref_cut], var[old][ref_cut], _REFINE_RATIO, 0.0
-                )
-                self._ref_cut[rs] = cut_old[ref_cut] != 0
-            # belief: a cut view gives its estimate along the axes where it is about as good as the
-            # belief (with its age) and keeps the belief along the axes it cut; a whole view replaces
-            part = still[cut_old[still] != 0] if len(still) else still
-            if len(part):
-                rs = r[part]
-                Pb, Sb = _refine(
-                    M,
-                    self._P_anchor[rs],
-                    self._S_est[rs],
-                    z[part],
-                    var[old][part],
-                    1.0 / _REFINE_RATIO,
-                    (sd * sd)[part],
-                )
-                idx = np.nonzero(old)[0][part]
-                P_new[idx], S_new[idx] = Pb, Sb
-            rm = r[moved]
-            self._P_ref[rm] = z[moved]
-            self._S_ref[rm] = S_new[np.nonzero(old)[0][moved]]
-            self._ref_cut[rm] = cut_old[moved] != 0
-
-        new = ~old
-        if new.any():
-            m = int(new.sum())
-            if self._n + m > len(self._ids):
-                self._alloc(max(2 * len(self._ids), self._n + m))
-            r_new = np.arange(self._n, self._n + m)
-            rows[new] = r_new
-            self._ids[r_new] = ids[new]
-            self._item[r_new] = items[new]
-            self._P_ref[r_new] = P_anchor[new]
-            self._S_ref[r_new] = S_new[new]
-            self._ref_cut[r_new] = cut[new] != 0
-            self._lut[ids[new]] = r_new
-            self._n += m
-            for oid, rr in zip(ids[new].tolist(), r_new.tolist()):
-                self._row[oid] = rr
-            for oid, st, o in zip(ids[new].tolist(), status[new].tolist(), obj[new].tolist()):
-                events.append(self._event(t, EventKind.FIRST_SEEN, oid))
-                if st == _PART and o:
-                    events.append(self._event(t, EventKind.PARTIAL, oid))
-
-        self._P_anchor[rows] = P_new
-        self._P_view[rows] = apply(self._anchor2view, P_new)
-        self._S_est[rows] = S_new
-        self._U_anchor[rows] = U_anchor
-        self._time[rows] = times
-        self._dist[rows] = sph[:, 0]
-        self._pix[rows] = pix
-        self._status[rows] = status
-        return rows
+        if self._n + k > len(self._ids):
+            self._alloc(max(2 * len(self._ids), self._n + k))
+        sph = np.ascontiguousarray(sph, dtype=np.float64)
+        P_view = cartesian_from_spherical(sph)
+        rows = np.empty(k, dtype=np.int64)
+        flags = np.empty(k, dtype=np.int64)
+        disp = np.empty(k, dtype=np.float64)
+        n0 = self._n
+        self._n = _k.integrate(
+            ids,
+            items,
+            P_view,
+            np.ascontiguousarray(sph[:, 0]),
+            np.ascontiguousarray(times, dtype=np.float64),
+            np.ascontiguousarray(pix, dtype=np.int64),
+            np.ascontiguousarray(cut, dtype=np.int64),
+            np.ascontiguousarray(sig, dtype=np.float64),
+            self._lut,
+            self._ids,
+            self._item,
+            self._P_anchor,
+            self._P_view,
+            self._P_ref,
+            self._U_anchor,
+            self._time,
+            self._dist,
+            self._pix,
+            self._status,
+            self._S_ref,
+            self._S_est,
+            self._ref_cut,
+            n0,
+            self._view2anchor,
+            self._anchor2view,
+            self._unc_params(),
+            self.moved_min_distance,
+            self.moved_n_sigma,
+            _REFINE_RATIO,
+            rows,
+            flags,
+            disp,
+        )
+        if self._n > n0:
+            self._row.update(zip(self._ids[n0 : self._n].tolist(), range(n0, self._n)))
+        news = np.nonzero(flags)[0]
+        if len(news):
+            ev = self._event
+            for f, oid, d in zip(flags[news].tolist(), ids[news].tolist(), disp[news].tolist()):
+                if f & _k.F_FIRST:
+                    events.append(ev(t, EventKind.FIRST_SEEN, oid))
+                if f & _k.F_AGAIN:
+                    events.append(ev(t, EventKind.SEEN_AGAIN, oid))
+                if f & _k.F_MOVED:
+                    events.append(ev(t, EventKind.MOVED, oid, displacement=d))
+                if f & _k.F_PARTIAL:
+                    events.append(ev(t, EventKind.PARTIAL, oid))
+        return rows[rows >= 0]
 
     def _classify_unseen(self, seen_rows: np.ndarray, t: float, view: ViewQuery | None, events: list) -> None:
         n = self._n
-        unseen = np.ones(n, dtype=bool)
-        unseen[seen_rows] = False
-        r = np.nonzero(unseen)[0]
+        if n == len(seen_rows):
+            return
+        r = _k.unseen_rows(n, seen_rows)
         if len(r) == 0:
             return
-        prev = self._status[r].copy()
         if view is None:
-            new = np.full(len(r), _NOT, dtype=np.int8)
+            in_view = covered = np.zeros(len(r), dtype=bool)
         else:
             P = self._P_view[r]
             in_view = _batched(view, "places_in_view", "place_in_view", P)
             covered = np.zeros(len(r), dtype=bool)
             if in_view.any():
                 covered[in_view] = _batched(view, "places_covered", "place_covered", P[in_view])
-            # an object last seen with only a few pixels can drop out of a look by pixel
-            # quantisation alone: not seeing it then is no evidence that it is gone
-            big = (self._pix[r] == 0) | (self._pix[r] >= MIN_ABSENT_PIXELS)  # 0: not from an image
-            new = np.where(in_view, np.where(covered, _OCC, np.where(big, _ABS, _NOT)), _OUT).astype(np.int8)
-        self._status[r] = new
-        was_seen = (prev == _SEEN) | (prev == _PART)
-        for j in np.nonzero(was_seen | ((new != prev) & ((new == _OCC) | (new == _ABS))))[0]:
-            oid = self._ids[r[j]]
-            if was_seen[j]:
-                events.append(self._event(t, EventKind.LOST, oid))
-            if new[j] == _OCC and prev[j] != _OCC:
-                events.append(self._event(t, EventKind.OCCLUDED, oid))
-            elif new[j] == _ABS and prev[j] != _ABS:
-                events.append(self._event(t, EventKind.EXPECTED_BUT_ABSENT, oid))
+        flags = np.empty(len(r), dtype=np.int64)
+        _k.classify_unseen(r, in_view, covered, view is not None, self._status, self._pix, MIN_ABSENT_PIXELS, flags)
+        news = np.nonzero(flags)[0]
+        if len(news):
+            ev = self._event
+            for f, oid in zip(flags[news].tolist(), self._ids[r[news]].tolist()):
+                if f & _k.F_LOST:
+                    events.append(ev(t, EventKind.LOST, oid))
+                if f & _k.F_OCCLUDED:
+                    events.append(ev(t, EventKind.OCCLUDED, oid))
+                elif f & _k.F_ABSENT:
+                    events.append(ev(t, EventKind.EXPECTED_BUT_ABSENT, oid))
 
     def _forget_by_limits(self, t: float, events: list) -> None:
         n = self._n
@@ -817,27 +768,6 @@ class IconicMemory:
     def subscribe(self, callback, kinds=None):
         """Call ``callback(event)`` for this memory's events; returns an unsubscribe function."""
         return self.events.subscribe(callback, kinds)
-
-
-def _rotate(M: np.ndarray, var: np.ndarray) -> np.ndarray:
-    """(n, 3) variances along the view axes -> (n, 3, 3) covariances in the anchor frame."""
-    return np.einsum("ik,nk,jk->nij", M, var, M)
-
-
-def _refine(M, P, S, z, var, ratio, extra):
-    """Take the new estimates ``z`` (n, 3) (variances ``var`` (n, 3) along the view axes, whose
-    anchor-frame directions are the columns of ``M``) into the places ``P`` (n, 3) with covariance
-    ``S`` (n, 3, 3): along each view axis where ``var * ratio < S_axis + extra`` the component
-    of ``z`` replaces that of ``P`` (and its variance that row and column of ``S``); the other
-    components are kept. Returns the new (P, S)."""
-    S_v = np.einsum("ki,nkl,lj->nij", M, S, M)  # S in the view axes
-    take = var * ratio < np.diagonal(S_v, axis1=1, axis2=2) + np.asarray(extra).reshape(-1, 1)
-    e = (z - P) @ M  # the difference in view components
-    P2 = P + (e * take) @ M.T
-    keep = ~take
-    S2 = S_v * (keep[:, :, None] & keep[:, None, :])
-    S2 += np.einsum("ni,ij->nij", var * take, np.eye(3))
-    return P2, np.einsum("ik,nkl,jl->nij", M, S2, M)
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

@@ -1,0 +1,369 @@
+"""Numba kernels of the iconic store: one call per look for the seen objects, one for the unseen,
+one per view motion (docs/memory.md#cost).
+
+The arithmetic follows the numpy expressions it replaced operation by operation, so that a run is
+the same bit for bit: a (k, 3) @ (3, 3) product as the BLAS kernel computes it (two fused
+multiply-adds per entry, ``_mm3``), numpy's order for ``einsum("ij,ij->i")`` (``_dot_e``), and
+plain left-to-right sums where numpy sums left to right. Row layout and codes as in
+:mod:`eyehand.memory.iconic`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import llvmlite.ir as llvm_ir  # type: ignore[import-untyped]  # numba's own dependency
+import numba
+import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+# observation flags returned by integrate()
+F_FIRST = 1  # first_seen
+F_AGAIN = 2  # seen_again
+F_MOVED = 4  # moved
+F_PARTIAL = 8  # partial (an object entering the cut state, or first seen cut)
+F_LOST = 16  # lost (unseen rows)
+F_OCCLUDED = 32  # occluded (unseen rows)
+F_ABSENT = 64  # expected_but_absent (unseen rows)
+
+# status codes: the order of eyehand.memory.base.Visibility (checked in iconic.py)
+SEEN, OUT, OCC, ABS, NOT, PART = 0, 1, 2, 3, 4, 5
+OWN = -1
+
+
+@intrinsic
+def _fma(typingctx, a, b, c):
+    """a * b + c with one rounding (what the BLAS kernels use)."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        fnty = llvm_ir.FunctionType(llvm_ir.DoubleType(), [llvm_ir.DoubleType()] * 3)
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.fma.f64")
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _mm3(x0, x1, x2, A, a):
+    """Entry ``a`` of the row (x0, x1, x2) @ A, A (3, 3): as numpy's matmul computes it."""
+    return _fma(x2, A[2, a], _fma(x1, A[1, a], x0 * A[0, a]))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _mm3t(x0, x1, x2, A, a, one):
+    """Entry ``a`` of the row (x0, x1, x2) @ A.T; ``one``: the product was of a single row (numpy
+    then takes another BLAS path, which sums in another order)."""
+    if one:
+        return _fma(x2, A[a, 2], _fma(x0, A[a, 0], x1 * A[a, 1]))
+    return _fma(x2, A[a, 2], _fma(x1, A[a, 1], x0 * A[a, 0]))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _dot_e(a0, a1, a2, b0, b1, b2):
+    """numpy's einsum("ij,ij->i") for one row of three."""
+    return (a0 * b0 + a2 * b2) + a1 * b1
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _apply_row(T, p0, p1, p2, out, r, one):
+    """out[r] = apply(T, p): p @ T[:3, :3].T + T[:3, 3] (``one``: as for a single point)."""
+    out[r, 0] = _mm3t(p0, p1, p2, T, 0, one) + T[0, 3]
+    out[r, 1] = _mm3t(p0, p1, p2, T, 1, one) + T[1, 3]
+    out[r, 2] = _mm3t(p0, p1, p2, T, 2, one) + T[2, 3]
+
+
+@numba.njit(cache=True, nogil=True)
+def reexpress(T, P_anchor, P_view, n):
+    """P_view[:n] = apply(T, P_anchor[:n]) (T the anchor2view pose)."""
+    for r in range(n):
+        _apply_row(T, P_anchor[r, 0], P_anchor[r, 1], P_anchor[r, 2], P_view, r, n == 1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _refine(M, P, S, z, var, ratio, extra, P_out, S_out, one):
+    """One row of iconic._refine's rule: along each view axis (the columns of M) where
+    ``var * ratio < S_axis + extra`` the new estimate ``z`` and its variance replace the place
+    ``P`` and that row and column of its covariance ``S``; the other components are kept."""
+    Sv = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                for m in range(3):
+                    s += M[k, i] * S[k, m] * M[m, j]
+            Sv[i, j] = s
+    take = np.empty(3, dtype=np.bool_)
+    for i in range(3):
+        take[i] = var[i] * ratio < Sv[i, i] + extra
+    d0, d1, d2 = z[0] - P[0], z[1] - P[1], z[2] - P[2]
+    w = np.empty(3)
+    for a in range(3):
+        w[a] = _mm3(d0, d1, d2, M, a) * (1.0 if take[a] else 0.0)
+    for a in range(3):
+        P_out[a] = P[a] + _mm3t(w[0], w[1], w[2], M, a, one)
+    S2 = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            keep = (not take[i]) and (not take[j])
+            vt = var[i] * (1.0 if take[i] else 0.0)
+            S2[i, j] = Sv[i, j] * (1.0 if keep else 0.0) + vt * (1.0 if i == j else 0.0)
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                for m in range(3):
+                    s += M[i, k] * S2[k, m] * M[j, m]
+            S_out[i, j] = s
+
+
+@numba.njit(cache=True, nogil=True)
+def integrate(
+    ids,
+    items,
+    P_view_new,
+    dist_new,
+    times,
+    pix,
+    cut,
+    sig,
+    lut,
+    st_ids,
+    st_item,
+    st_P_anchor,
+    st_P_view,
+    st_P_ref,
+    st_U_anchor,
+    st_time,
+    st_dist,
+    st_pix,
+    st_status,
+    st_S_ref,
+    st_S_est,
+    st_ref_cut,
+    n,
+    V2A,
+    A2V,
+    unc,
+    moved_min,
+    moved_nsig,
+    refine_ratio,
+    rows_out,
+    flags_out,
+    disp_out,
+):
+    """Store one look's observations (k of them) in the rows; the store has room for n + k rows.
+
+    ``unc`` = (sigma0_depth, k_depth, exponent, lateral_ratio, reference_distance,
+    scale_with_distance). Observations of the own body (``items == OWN``) are skipped
+    (``rows_out`` -1). Fills ``rows_out`` (k,), ``flags_out`` (k,) (F_* bits) and ``disp_out``
+    (k,) (the displacement of a moved one). Returns the new row count.
+
+    Pass 1 decides from the old state (moved, which refinements); pass 2 writes. The number of
+    rows in each of numpy's batched products is counted first, since a one-row product sums in
+    another order (``_mm3t``).
+    """
+    k = len(ids)
+    M = V2A[:3, :3]
+    sigma0, k_depth, expo, lat_ratio, ref_d, scale_on = unc[0], unc[1], unc[2], unc[3], unc[4], unc[5]
+    k_eff = 0
+    for j in range(k):
+        if items[j] != OWN:
+            k_eff += 1
+    one = k_eff == 1
+    Z = np.empty((k, 3))
+    U = np.empty((k, 3))
+    VAR = np.empty((k, 3))
+    S_new = np.zeros((k, 3, 3))
+    SD2 = np.empty(k)
+    MOVED = np.zeros(k, dtype=np.bool_)
+    n_ref = 0  # rows whose settled place a cut view refines (one batch in numpy)
+    n_part = 0  # rows whose belief a cut view refines
+    for j in range(k):
+        flags_out[j] = 0
+        disp_out[j] = 0.0
+        rows_out[j] = -1
+        if items[j] == OWN:
+            continue
+        oid = ids[j]
+        p0, p1, p2 = P_view_new[j, 0], P_view_new[j, 1], P_view_new[j, 2]
+        _apply_row(V2A, p0, p1, p2, Z, j, one)
+        dj = dist_new[j]
+        u0, u1, u2 = p0 / dj, p1 / dj, p2 / dj
+        for a in range(3):
+            U[j, a] = _mm3t(u0, u1, u2, M, a, one)
+        vmax = -1.0
+        for a in range(3):
+            v = sig[j, a] * sig[j, a]
+            VAR[j, a] = v
+            if v > vmax:
+                vmax = v
+        c_j = cut[j]
+        obj = items[j] == oid
+        if obj and (c_j != 0 or vmax > 0.0):
+            for i in range(3):
+                for m in range(3):
+                    s = 0.0
+                    for a in range(3):
+                        s += M[i, a] * VAR[j, a] * M[m, a]
+                    S_new[j, i, m] = s
+        r = lut[oid]
+        rows_out[j] = r
+        if r < 0:
+            continue
+        prev = st_status[r]
+        d0, d1, d2 = Z[j, 0] - st_P_ref[r, 0], Z[j, 1] - st_P_ref[r, 1], Z[j, 2] - st_P_ref[r, 2]
+        dn = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        age = times[j] - st_time[r]
+        if age < 0.0:
+            age = 0.0
+        if expo == 0.5:  # numpy's power takes these exponents as sqrt, square, identity
+            ta = math.sqrt(age)
+        elif expo == 2.0:
+            ta = age * age
+        elif expo == 1.0:
+            ta = age
+        else:
+            ta = age**expo
+        scale = st_dist[r] / ref_d if scale_on != 0.0 else 1.0
+        sd = scale * (sigma0 + k_depth * ta)
+        sl = sd / lat_ratio
+        SD2[j] = sd * sd
+        if dn > 0.0:
+            h0, h1, h2 = d0 / dn, d1 / dn, d2 / dn
+            c = _dot_e(h0, h1, h2, st_U_anchor[r, 0], st_U_anchor[r, 1], st_U_anchor[r, 2])
+        else:
+            h0, h1, h2 = 0.0, 0.0, 0.0
+            c = 1.0
+        var_along = sd * sd * c * c + sl * sl * (1.0 - c * c)
+        if obj:
+            quad = 0.0
+            h = (h0, h1, h2)
+            for i in range(3):
+                for m in range(3):
+                    quad += h[i] * st_S_ref[r, i, m] * h[m]
+            w0 = _mm3(h0, h1, h2, M, 0)
+            w1 = _mm3(h0, h1, h2, M, 1)
+            w2 = _mm3(h0, h1, h2, M, 2)
+            var_along = var_along + (quad + _dot_e(w0 * w0, w1 * w1, w2 * w2, VAR[j, 0], VAR[j, 1], VAR[j, 2]))
+        thr = moved_nsig * math.sqrt(var_along)
+        if moved_min > thr:
+            thr = moved_min
+        moved = dn > thr
+        MOVED[j] = moved
+        fl = 0
+        if prev != SEEN and prev != PART:
+            fl |= F_AGAIN
+        if moved:
+            fl |= F_MOVED
+            disp_out[j] = dn
+        if c_j != 0 and prev != PART and obj:
+            fl |= F_PARTIAL
+        flags_out[j] = fl
+        if obj and not moved:
+            if st_ref_cut[r]:
+                n_ref += 1
+            if c_j != 0:
+                n_part += 1
+    P_b = np.empty(3)
+    S_b = np.empty((3, 3))
+    for j in range(k):
+        if items[j] == OWN:
+            continue
+        oid = ids[j]
+        c_j = cut[j]
+        r = rows_out[j]
+        obj = items[j] == oid
+        P_new0, P_new1, P_new2 = Z[j, 0], Z[j, 1], Z[j, 2]
+        if r >= 0:
+            if obj and not MOVED[j]:
+                if st_ref_cut[r]:
+                    _refine(M, st_P_ref[r], st_S_ref[r], Z[j], VAR[j], refine_ratio, 0.0, P_b, S_b, n_ref == 1)
+                    st_P_ref[r, :] = P_b
+                    st_S_ref[r, :, :] = S_b
+                    st_ref_cut[r] = c_j != 0
+                if c_j != 0:
+                    _refine(
+                        M, st_P_anchor[r], st_S_est[r], Z[j], VAR[j], 1.0 / refine_ratio, SD2[j], P_b, S_b, n_part == 1
+                    )
+                    P_new0, P_new1, P_new2 = P_b[0], P_b[1], P_b[2]
+                    S_new[j, :, :] = S_b
+            if MOVED[j]:
+                st_P_ref[r, :] = Z[j]
+                st_S_ref[r, :, :] = S_new[j]
+                st_ref_cut[r] = c_j != 0
+        else:
+            r = n
+            n += 1
+            rows_out[j] = r
+            st_ids[r] = oid
+            st_item[r] = items[j]
+            st_P_ref[r, :] = Z[j]
+            st_S_ref[r, :, :] = S_new[j]
+            st_ref_cut[r] = c_j != 0
+            lut[oid] = r
+            fl = F_FIRST
+            if c_j != 0 and obj:
+                fl |= F_PARTIAL
+            flags_out[j] = fl
+        st_P_anchor[r, 0] = P_new0
+        st_P_anchor[r, 1] = P_new1
+        st_P_anchor[r, 2] = P_new2
+        _apply_row(A2V, P_new0, P_new1, P_new2, st_P_view, r, one)
+        st_S_est[r, :, :] = S_new[j]
+        st_U_anchor[r, :] = U[j]
+        st_time[r] = times[j]
+        st_dist[r] = dist_new[j]
+        st_pix[r] = pix[j]
+        st_status[r] = PART if c_j != 0 else SEEN
+    return n
+
+
+@numba.njit(cache=True, nogil=True)
+def unseen_rows(n, seen_rows):
+    """The rows of 0..n-1 not in ``seen_rows``, ascending."""
+    mark = np.ones(n, dtype=np.bool_)
+    for r in seen_rows:
+        mark[r] = False
+    m = 0
+    for r in range(n):
+        if mark[r]:
+            m += 1
+    out = np.empty(m, dtype=np.int64)
+    m = 0
+    for r in range(n):
+        if mark[r]:
+            out[m] = r
+            m += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def classify_unseen(rows, in_view, covered, has_view, st_status, st_pix, min_absent_pixels, flags_out):
+    """Set the status of the unseen ``rows`` from the view query (``has_view`` False: NOT for all)
+    and fill ``flags_out`` with F_LOST / F_OCCLUDED / F_ABSENT."""
+    for j in range(len(rows)):
+        r = rows[j]
+        prev = st_status[r]
+        if not has_view:
+            new = NOT
+        elif not in_view[j]:
+            new = OUT
+        elif covered[j]:
+            new = OCC
+        else:
+            p = st_pix[r]
+            # an object last seen with only a few pixels can drop out of a look by pixel
+            # quantisation alone: not seeing it then is no evidence that it is gone
+            new = ABS if (p == 0 or p >= min_absent_pixels) else NOT
+        st_status[r] = new
+        fl = 0
+        if prev == SEEN or prev == PART:
+            fl |= F_LOST
+        if new == OCC and prev != OCC:
+            fl |= F_OCCLUDED
+        elif new == ABS and prev != ABS:
+            fl |= F_ABSENT
+        flags_out[j] = fl
