@@ -82,41 +82,56 @@ def reexpress(T, P_anchor, P_view, n):
         _apply_row(T, P_anchor[r, 0], P_anchor[r, 1], P_anchor[r, 2], P_view, r, n == 1)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _sandwich_t(M, S, out):
+    """out = M.T @ S @ M summed as numpy's einsum("ki,nkl,lj->nij") sums one row."""
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                a = M[k, i]
+                for m in range(3):
+                    s += a * S[k, m] * M[m, j]
+            out[i, j] = s
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _sandwich(M, S, out):
+    """out = M @ S @ M.T summed as numpy's einsum("ik,nkl,jl->nij") sums one row."""
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                a = M[i, k]
+                for m in range(3):
+                    s += a * S[k, m] * M[j, m]
+            out[i, j] = s
+
+
 @numba.njit(cache=True, nogil=True)
-def _refine(M, P, S, z, var, ratio, extra, P_out, S_out, one):
-    """One row of iconic._refine's rule: along each view axis (the columns of M) where
+def _refine(M, P, S, z, var, ratio, extra, P_out, S_out, one, Sv):
+    """One row of the refinement rule: along each view axis (the columns of M) where
     ``var * ratio < S_axis + extra`` the new estimate ``z`` and its variance replace the place
-    ``P`` and that row and column of its covariance ``S``; the other components are kept."""
-    Sv = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            s = 0.0
-            for k in range(3):
-                for m in range(3):
-                    s += M[k, i] * S[k, m] * M[m, j]
-            Sv[i, j] = s
-    take = np.empty(3, dtype=np.bool_)
-    for i in range(3):
-        take[i] = var[i] * ratio < Sv[i, i] + extra
+    ``P`` and that row and column of its covariance ``S``; the other components are kept.
+    ``Sv`` (3, 3) is scratch; ``S_out`` may not be ``S``."""
+    _sandwich_t(M, S, Sv)
+    t0 = var[0] * ratio < Sv[0, 0] + extra
+    t1 = var[1] * ratio < Sv[1, 1] + extra
+    t2 = var[2] * ratio < Sv[2, 2] + extra
     d0, d1, d2 = z[0] - P[0], z[1] - P[1], z[2] - P[2]
-    w = np.empty(3)
+    w0 = _mm3(d0, d1, d2, M, 0) * (1.0 if t0 else 0.0)
+    w1 = _mm3(d0, d1, d2, M, 1) * (1.0 if t1 else 0.0)
+    w2 = _mm3(d0, d1, d2, M, 2) * (1.0 if t2 else 0.0)
     for a in range(3):
-        w[a] = _mm3(d0, d1, d2, M, a) * (1.0 if take[a] else 0.0)
-    for a in range(3):
-        P_out[a] = P[a] + _mm3t(w[0], w[1], w[2], M, a, one)
-    S2 = np.empty((3, 3))
+        P_out[a] = P[a] + _mm3t(w0, w1, w2, M, a, one)
+    take = (t0, t1, t2)
     for i in range(3):
+        ti = take[i]
+        vt = var[i] * (1.0 if ti else 0.0)
         for j in range(3):
-            keep = (not take[i]) and (not take[j])
-            vt = var[i] * (1.0 if take[i] else 0.0)
-            S2[i, j] = Sv[i, j] * (1.0 if keep else 0.0) + vt * (1.0 if i == j else 0.0)
-    for i in range(3):
-        for j in range(3):
-            s = 0.0
-            for k in range(3):
-                for m in range(3):
-                    s += M[i, k] * S2[k, m] * M[j, m]
-            S_out[i, j] = s
+            keep = (not ti) and (not take[j])
+            Sv[i, j] = Sv[i, j] * (1.0 if keep else 0.0) + vt * (1.0 if i == j else 0.0)
+    _sandwich(M, Sv, S_out)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -269,6 +284,7 @@ def integrate(
                 n_part += 1
     P_b = np.empty(3)
     S_b = np.empty((3, 3))
+    Sv = np.empty((3, 3))
     for j in range(k):
         if items[j] == OWN:
             continue
@@ -280,13 +296,13 @@ def integrate(
         if r >= 0:
             if obj and not MOVED[j]:
                 if st_ref_cut[r]:
-                    _refine(M, st_P_ref[r], st_S_ref[r], Z[j], VAR[j], refine_ratio, 0.0, P_b, S_b, n_ref == 1)
+                    _refine(M, st_P_ref[r], st_S_ref[r], Z[j], VAR[j], refine_ratio, 0.0, P_b, S_b, n_ref == 1, Sv)
                     st_P_ref[r, :] = P_b
                     st_S_ref[r, :, :] = S_b
                     st_ref_cut[r] = c_j != 0
                 if c_j != 0:
                     _refine(
-                        M, st_P_anchor[r], st_S_est[r], Z[j], VAR[j], 1.0 / refine_ratio, SD2[j], P_b, S_b, n_part == 1
+                        M, st_P_anchor[r], st_S_est[r], Z[j], VAR[j], 1.0 / refine_ratio, SD2[j], P_b, S_b, n_part == 1, Sv
                     )
                     P_new0, P_new1, P_new2 = P_b[0], P_b[1], P_b[2]
                     S_new[j, :, :] = S_b
