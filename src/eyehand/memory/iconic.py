@@ -243,10 +243,14 @@ class IconicMemory:
         self._set_pose(check_rigid_transform("view2anchor", view2anchor))
 
     def _set_pose(self, T: np.ndarray) -> None:
-        self._view2anchor = T.copy()
-        self._anchor2view = invert(T)
-        if self._n:
-            _k.reexpress(self._anchor2view, self._P_anchor, self._P_view, self._n)
+        _k.set_pose(
+            np.ascontiguousarray(T, dtype=np.float64),
+            self._view2anchor,
+            self._anchor2view,
+            self._P_anchor,
+            self._P_view,
+            self._n,
+        )
 
     def on_view_moved(self, old_eye2world: np.ndarray, new_eye2world: np.ndarray) -> None:
         """The view frame moved from ``old_eye2world`` to ``new_eye2world`` (the agent's own motion).
@@ -257,7 +261,7 @@ class IconicMemory:
         """
         old = check_rigid_transform("old_eye2world", old_eye2world)
         new = check_rigid_transform("new_eye2world", new_eye2world)
-        if np.abs(old - self._view2anchor).max() <= _POSE_MATCH_ATOL:
+        if _k.pose_close(np.ascontiguousarray(old, dtype=np.float64), self._view2anchor, _POSE_MATCH_ATOL):
             self._set_pose(new)
         else:
             self._set_pose(self._view2anchor @ invert(old) @ new)
@@ -549,6 +553,25 @@ class IconicMemory:
     def items(self) -> np.ndarray:
         """(n,) int64: each row's memory item (its own id, or the id standing for its body)."""
         return _read_only(self._item[: self._n])
+
+    def seen_in_cones(self, look_cone: float, scene_cone: float | None):
+        """The objects of the last percept (whole or partial), storage order, with their places
+        against two cones about the line of sight (view +y), radians (``scene_cone`` None: none).
+
+        Returns ``(ids, items, looked, in_scene)``: (m,) int64, (m,) int64, (m,) bool, (m,) bool
+        (``looked``: within ``look_cone``; ``in_scene``: within ``scene_cone``).
+        """
+        cs = float(np.cos(scene_cone)) if scene_cone is not None else 0.0
+        return _k.seen_in_cones(
+            self._status,
+            self._ids,
+            self._item,
+            self._P_view,
+            self._n,
+            float(np.cos(look_cone)),
+            cs,
+            scene_cone is not None,
+        )
 
     def is_seen(self, object_id) -> bool:
         """Was ``object_id`` in the last percept (whole or partial)? False when it is not remembered."""

@@ -302,7 +302,17 @@ def integrate(
                     st_ref_cut[r] = c_j != 0
                 if c_j != 0:
                     _refine(
-                        M, st_P_anchor[r], st_S_est[r], Z[j], VAR[j], 1.0 / refine_ratio, SD2[j], P_b, S_b, n_part == 1, Sv
+                        M,
+                        st_P_anchor[r],
+                        st_S_est[r],
+                        Z[j],
+                        VAR[j],
+                        1.0 / refine_ratio,
+                        SD2[j],
+                        P_b,
+                        S_b,
+                        n_part == 1,
+                        Sv,
                     )
                     P_new0, P_new1, P_new2 = P_b[0], P_b[1], P_b[2]
                     S_new[j, :, :] = S_b
@@ -383,3 +393,112 @@ def classify_unseen(rows, in_view, covered, has_view, st_status, st_pix, min_abs
         elif new == ABS and prev != ABS:
             fl |= F_ABSENT
         flags_out[j] = fl
+
+
+@numba.njit(cache=True, nogil=True)
+def seen_in_cones(st_status, st_ids, st_items, st_P_view, n, cos_look, cos_scene, has_scene):
+    """The rows seen at the last look (SEEN or PARTIAL), storage order: their ids, items, and
+    whether each lies within the look cone / the scene cone of the line of sight (view +y),
+    ``P_y >= cos(cone) * |P|``."""
+    m = 0
+    for r in range(n):
+        if st_status[r] == SEEN or st_status[r] == PART:
+            m += 1
+    ids = np.empty(m, dtype=np.int64)
+    items = np.empty(m, dtype=np.int64)
+    looked = np.empty(m, dtype=np.bool_)
+    scene = np.zeros(m, dtype=np.bool_)
+    m = 0
+    for r in range(n):
+        if st_status[r] == SEEN or st_status[r] == PART:
+            x, y, z = st_P_view[r, 0], st_P_view[r, 1], st_P_view[r, 2]
+            norm = math.sqrt(x * x + y * y + z * z)
+            ids[m] = st_ids[r]
+            items[m] = st_items[r]
+            looked[m] = y >= cos_look * norm
+            if has_scene:
+                scene[m] = y >= cos_scene * norm
+            m += 1
+    return ids, items, looked, scene
+
+
+@numba.njit(cache=True, nogil=True)
+def leaving_iconic(ids, times, outside_sorted, t, max_age, capacity):
+    """Rows that leave the iconic layer at ``t``: those in it (id not in ``outside_sorted``, an
+    ascending array) seen more than ``max_age`` s ago (``max_age`` < 0: no limit), then beyond
+    ``capacity`` (< 0: no limit) the least recently seen (among equal times the larger id goes).
+    Returns the rows, ascending."""
+    n = len(ids)
+    inside = np.ones(n, dtype=np.bool_)
+    if len(outside_sorted):
+        for r in range(n):
+            i = np.searchsorted(outside_sorted, ids[r])
+            if i < len(outside_sorted) and outside_sorted[i] == ids[r]:
+                inside[r] = False
+    keep = inside.copy()
+    if max_age >= 0.0:
+        for r in range(n):
+            if not ((t - times[r]) <= max_age):
+                keep[r] = False
+    if capacity >= 0:
+        m = 0
+        for r in range(n):
+            if keep[r]:
+                m += 1
+        if m > capacity:
+            alive = np.empty(m, dtype=np.int64)
+            m = 0
+            for r in range(n):
+                if keep[r]:
+                    alive[m] = r
+                    m += 1
+            # np.lexsort((ids, -times)): most recent first, then the smaller id
+            o1 = np.argsort(ids[alive], kind="mergesort")
+            a1 = alive[o1]
+            o2 = np.argsort(-times[a1], kind="mergesort")
+            order = a1[o2]
+            for q in range(capacity, m):
+                keep[order[q]] = False
+    c = 0
+    for r in range(n):
+        if inside[r] and not keep[r]:
+            c += 1
+    out = np.empty(c, dtype=np.int64)
+    c = 0
+    for r in range(n):
+        if inside[r] and not keep[r]:
+            out[c] = r
+            c += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def pose_close(A, B, atol):
+    """max |A - B| <= atol over the (4, 4) entries."""
+    d = 0.0
+    for i in range(4):
+        for j in range(4):
+            e = abs(A[i, j] - B[i, j])
+            if e > d:
+                d = e
+    return d <= atol
+
+
+@numba.njit(cache=True, nogil=True)
+def set_pose(T, V2A, A2V, P_anchor, P_view, n):
+    """V2A = T, A2V = its rigid inverse (as transforms.invert computes it), and the rows
+    re-expressed: P_view[:n] = apply(A2V, P_anchor[:n])."""
+    for i in range(4):
+        for j in range(4):
+            V2A[i, j] = T[i, j]
+    for i in range(3):
+        for j in range(3):
+            A2V[i, j] = T[j, i]
+        A2V[3, i] = 0.0
+    A2V[3, 3] = 1.0
+    t0, t1, t2 = T[0, 3], T[1, 3], T[2, 3]
+    for a in range(3):  # -R.T @ t, as the BLAS matrix-vector product sums it
+        A2V[a, 3] = _fma(-T[2, a], t2, _fma(-T[1, a], t1, -T[0, a] * t0))
+    one = n == 1
+    for r in range(n):
+        _apply_row(A2V, P_anchor[r, 0], P_anchor[r, 1], P_anchor[r, 2], P_view, r, one)

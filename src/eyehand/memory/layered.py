@@ -25,12 +25,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..validate import check_nonnegative, check_positive
+from . import kernels as _k
 from .base import REASONS, Belief, ViewQuery, check_object_id
 from .events import KIND_ORDER, EventKind, EventLog, MemoryEvent
 from .iconic import IconicMemory, check_time, optional_limit
 from .uncertainty import PositionUncertainty
 
 LAYERS = ("iconic", "stm", "ltm")
+_NONE = np.zeros(0, dtype=np.int64)
 
 
 @dataclass(frozen=True, slots=True)
@@ -201,21 +203,20 @@ class LayeredMemory:
         events = self.store.observe(percept, t, eye2world, view)
         self._last = t
         st = self.store
-        seen = st.seen_mask
-        ids_seen = st.ids[seen]
-        items_seen = st.items[seen]
-        P = st.P_in_view[seen]
-        norm = np.linalg.norm(P, axis=1)
-        looked = P[:, 1] >= np.cos(self.rules.look_cone) * norm
-        sc = self.rules.scene_cone
-        in_scene = P[:, 1] >= np.cos(sc) * norm if sc is not None else np.zeros(len(P), dtype=bool)
+        ids_seen, items_seen, looked, in_scene = st.seen_in_cones(self.rules.look_cone, self.rules.scene_cone)
         if self._outside:  # seen: in the iconic layer again
             self._outside.difference_update(ids_seen.tolist())
         seen_items = set(items_seen.tolist())
         for layer in (self.stm, self.ltm):
-            for item, entry in layer.items():
-                if item in seen_items:
-                    entry.refreshed = t
+            if len(layer) <= len(seen_items):
+                for item, entry in layer.items():
+                    if item in seen_items:
+                        entry.refreshed = t
+            else:
+                for item in seen_items:
+                    entry = layer.get(item)
+                    if entry is not None:
+                        entry.refreshed = t
         reasons: dict[int, set[str]] = {int(i): {"looked_at"} for i in items_seen[looked]}
         scene = set(items_seen[in_scene].tolist())
         if self.rules.promote_moving:
@@ -239,6 +240,14 @@ class LayeredMemory:
 
     def _promote(self, oid: int, t: float, reasons: set[str], to_ltm: bool, out: list, stm: bool = True) -> None:
         e = self.stm.get(oid)
+        if e is None and not stm and to_ltm:
+            f = self.ltm.get(oid)
+            if f is not None:  # seen again in the scene: refresh its scene-memory entry
+                f.refreshed = t
+                f.rehearsals = max(f.rehearsals, 1)
+                f.last_rehearsal = t
+                f.reasons |= reasons
+                return
         if e is None and not stm:  # straight into the scene memory
             e = LayerEntry(oid, t, t, 1, set(reasons), t)
         elif e is None:
@@ -297,19 +306,16 @@ class LayeredMemory:
         st = self.store
         # iconic layer (per stored id): by time since seen, then capacity by recency (ties: smaller id kept)
         ids, times, items = st.ids, st.last_seen, st.items
-        if self._outside:
-            in_iconic = ~np.isin(ids, np.fromiter(self._outside, dtype=np.int64, count=len(self._outside)))
-        else:
-            in_iconic = np.ones(len(ids), dtype=bool)
-        keep = in_iconic.copy()
+        outside = np.array(sorted(self._outside), dtype=np.int64) if self._outside else _NONE
         r = self.retention["iconic"]
-        if r.max_age is not None:
-            keep &= (t - times) <= r.max_age
-        if r.capacity is not None and int(keep.sum()) > r.capacity:
-            alive = np.nonzero(keep)[0]
-            order = np.lexsort((ids[alive], -times[alive]))
-            keep[alive[order[r.capacity :]]] = False
-        left_rows = np.nonzero(in_iconic & ~keep)[0]
+        left_rows = _k.leaving_iconic(
+            ids,
+            times,
+            outside,
+            t,
+            -1.0 if r.max_age is None else float(r.max_age),
+            -1 if r.capacity is None else int(r.capacity),
+        )
         left = ids[left_rows].tolist()
         self._outside.update(left)
         left_layer = dict.fromkeys(left, "iconic")  # id -> the layer it left last
