@@ -3,8 +3,9 @@ one per view motion (docs/memory.md#cost).
 
 The arithmetic follows the numpy expressions it replaced operation by operation, so that a run is
 the same bit for bit: a (k, 3) @ (3, 3) product as the BLAS kernel computes it (two fused
-multiply-adds per entry, ``_mm3``), numpy's order for ``einsum("ij,ij->i")`` (``_dot_e``), and
-plain left-to-right sums where numpy sums left to right. Row layout and codes as in
+multiply-adds per entry, ``_mm3``; a one-row product in another order), numpy's order for
+``einsum("ij,ij->i")`` (``_dot_e``), plain left-to-right sums where numpy sums left to right, and
+``0.0 + x`` where numpy accumulates into zeros (no negative zero comes out). Row layout and codes as in
 :mod:`eyehand.memory.iconic`.
 """
 
@@ -49,7 +50,7 @@ def _fma(typingctx, a, b, c):
 @numba.njit(cache=True, nogil=True, inline="always")
 def _mm3(x0, x1, x2, A, a):
     """Entry ``a`` of the row (x0, x1, x2) @ A, A (3, 3): as numpy's matmul computes it."""
-    return _fma(x2, A[2, a], _fma(x1, A[1, a], x0 * A[0, a]))
+    return 0.0 + _fma(x2, A[2, a], _fma(x1, A[1, a], x0 * A[0, a]))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -57,14 +58,14 @@ def _mm3t(x0, x1, x2, A, a, one):
     """Entry ``a`` of the row (x0, x1, x2) @ A.T; ``one``: the product was of a single row (numpy
     then takes another BLAS path, which sums in another order)."""
     if one:
-        return _fma(x2, A[a, 2], _fma(x0, A[a, 0], x1 * A[a, 1]))
-    return _fma(x2, A[a, 2], _fma(x1, A[a, 1], x0 * A[a, 0]))
+        return 0.0 + _fma(x2, A[a, 2], _fma(x0, A[a, 0], x1 * A[a, 1]))
+    return 0.0 + _fma(x2, A[a, 2], _fma(x1, A[a, 1], x0 * A[a, 0]))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _dot_e(a0, a1, a2, b0, b1, b2):
     """numpy's einsum("ij,ij->i") for one row of three."""
-    return (a0 * b0 + a2 * b2) + a1 * b1
+    return 0.0 + ((a0 * b0 + a2 * b2) + a1 * b1)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -498,7 +499,7 @@ def set_pose(T, V2A, A2V, P_anchor, P_view, n):
     A2V[3, 3] = 1.0
     t0, t1, t2 = T[0, 3], T[1, 3], T[2, 3]
     for a in range(3):  # -R.T @ t, as the BLAS matrix-vector product sums it
-        A2V[a, 3] = _fma(-T[2, a], t2, _fma(-T[1, a], t1, -T[0, a] * t0))
+        A2V[a, 3] = 0.0 + _fma(-T[2, a], t2, _fma(-T[1, a], t1, -T[0, a] * t0))
     one = n == 1
     for r in range(n):
         _apply_row(A2V, P_anchor[r, 0], P_anchor[r, 1], P_anchor[r, 2], P_view, r, one)

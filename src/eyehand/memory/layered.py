@@ -214,9 +214,9 @@ class LayeredMemory:
                         entry.refreshed = t
             else:
                 for item in seen_items:
-                    entry = layer.get(item)
-                    if entry is not None:
-                        entry.refreshed = t
+                    found = layer.get(item)
+                    if found is not None:
+                        found.refreshed = t
         reasons: dict[int, set[str]] = {int(i): {"looked_at"} for i in items_seen[looked]}
         scene = set(items_seen[in_scene].tolist())
         if self.rules.promote_moving:
@@ -306,12 +306,12 @@ class LayeredMemory:
         st = self.store
         # iconic layer (per stored id): by time since seen, then capacity by recency (ties: smaller id kept)
         ids, times, items = st.ids, st.last_seen, st.items
-        outside = np.array(sorted(self._outside), dtype=np.int64) if self._outside else _NONE
+        out_ids = np.array(sorted(self._outside), dtype=np.int64) if self._outside else _NONE
         r = self.retention["iconic"]
         left_rows = _k.leaving_iconic(
             ids,
             times,
-            outside,
+            out_ids,
             t,
             -1.0 if r.max_age is None else float(r.max_age),
             -1 if r.capacity is None else int(r.capacity),
