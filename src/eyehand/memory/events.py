@@ -59,6 +59,10 @@ class MemoryEvent:
         ``"stm"`` or ``"ltm"``). ``None`` only for events made by hand.
     displacement : float or None
         For ``moved``: distance in metres between the settled place and the new place.
+    reason : str or None
+        For ``promoted`` (a layered memory's): why, the promotion's reasons sorted and joined by
+        ``+`` (``"looked_at"``, ``"scene"``, ``"moving"``, ``"reach_target"``, ``"task"``,
+        ``"user"``), e.g. ``"scene+task"``.
     """
 
     time: float
@@ -67,6 +71,7 @@ class MemoryEvent:
     agent: Hashable | None = None
     layer: str | None = None
     displacement: float | None = None
+    reason: str | None = None
 
 
 Subscriber = Callable[[MemoryEvent], None]

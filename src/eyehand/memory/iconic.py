@@ -598,6 +598,14 @@ class IconicMemory:
             raise ValueError(f"forget_ids: ids {missing} are not remembered")
         self._remove_rows(np.array([self._row[i] for i in ids]))
 
+    def mark_task(self, object_ids, time: float) -> list[int]:
+        """Iconic memory has no layers to keep task objects in: checks the arguments, changes
+        nothing, returns [] (see :meth:`LayeredMemory.mark_task`)."""
+        for i in object_ids:
+            check_object_id(i)
+        check_time("time", time)
+        return []
+
     def mark_interest(self, object_id, time: float, reason: str = "reach_target") -> bool:
         """Iconic memory has no layers to promote into: checks the arguments, changes nothing.
 

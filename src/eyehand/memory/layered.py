@@ -174,6 +174,7 @@ class LayeredMemory:
         # ids in the store but no longer in the iconic layer (held by STM/LTM only): a small set
         self._outside: set[int] = set()
         self._last: float | None = None
+        self._task: set[int] = set()  # ids the agent's task names (mark_task)
 
     # ---------------------------------------------------------------- view motion
     @property
@@ -223,9 +224,17 @@ class LayeredMemory:
             for e in events:
                 if e.kind is EventKind.MOVED:
                     reasons.setdefault(st.item_of(e.object_id), set()).add("moving")
+        task: set[int] = set()
+        if self._task:  # task objects seen while LTM does not hold them: into LTM now
+            task = {it for it in map(st.item_of, self._task.intersection(ids_seen.tolist())) if it not in self.ltm}
         mine: list[MemoryEvent] = []
-        for item in sorted(reasons.keys() | scene):
-            self._promote(item, t, reasons.get(item, {"scene"}), to_ltm=item in scene, out=mine, stm=item in reasons)
+        for item in sorted(reasons.keys() | scene | task):
+            why = reasons.get(item, {"scene"} if item in scene else set())
+            if item in task:
+                why = why | {"task"}
+            to_ltm = item in scene or (item in task and self.rules.reach_to_ltm)
+            stm = item in reasons or (item in task and not self.rules.reach_to_ltm)
+            self._promote(item, t, why, to_ltm=to_ltm, out=mine, stm=stm)
         mine += self._forget_by_limits(t)
         mine.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
         self.events.emit_all(mine)
@@ -252,7 +261,7 @@ class LayeredMemory:
             e = LayerEntry(oid, t, t, 1, set(reasons), t)
         elif e is None:
             e = self.stm[oid] = LayerEntry(oid, t, t, 1, set(reasons), t)
-            out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="stm"))
+            out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="stm", reason=_why(reasons)))
         else:
             if t - e.last_rehearsal >= self.rules.rehearsal_interval:
                 e.rehearsals += 1
@@ -263,12 +272,43 @@ class LayeredMemory:
             f = self.ltm.get(oid)
             if f is None:
                 self.ltm[oid] = LayerEntry(oid, t, t, e.rehearsals, set(e.reasons), e.last_rehearsal)
-                out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="ltm"))
+                out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="ltm", reason=_why(reasons)))
             else:
                 f.refreshed = t
                 f.rehearsals = max(f.rehearsals, e.rehearsals)
                 f.last_rehearsal = e.last_rehearsal
                 f.reasons |= e.reasons
+
+    def mark_task(self, object_ids, time: float) -> list[int]:
+        """Mark ``object_ids`` as the objects the agent's task names (reason ``"task"``).
+
+        A task object enters LTM (the scene memory, with a ``promoted`` event, ``reason="task"``)
+        at once if it is remembered, else when it is first seen, and again whenever it is seen
+        while LTM no longer holds it (with ``rules.reach_to_ltm`` False: STM instead). It does not
+        enter STM by being named.
+        The marks add up over calls. Returns the ids promoted now, ascending.
+        """
+        t = check_time("time", time)
+        ids = sorted({check_object_id(i) for i in object_ids})
+        if self._last is not None and t < self._last:
+            raise ValueError(f"time must not go back: got {t!r} after {self._last!r}")
+        self._task.update(ids)
+        now = [oid for oid in ids if self.store.believed(oid) is not None]
+        if not now:
+            return []
+        self._last = t
+        out: list[MemoryEvent] = []
+        for item in sorted({self.store.item_of(oid) for oid in now}):
+            self._promote(item, t, {"task"}, self.rules.reach_to_ltm, out, stm=not self.rules.reach_to_ltm)
+        out += self._forget_by_limits(t)
+        out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
+        self.events.emit_all(out)
+        return now
+
+    @property
+    def task_objects(self) -> frozenset[int]:
+        """The ids marked by :meth:`mark_task`."""
+        return frozenset(self._task)
 
     def mark_interest(self, object_id, time: float, reason: str = "reach_target") -> bool:
         """Promote a remembered object because the behaviour cares about it (e.g. a reach request).
@@ -466,3 +506,8 @@ class LayeredMemory:
 
     def subscribe(self, callback, kinds=None):
         return self.events.subscribe(callback, kinds)
+
+
+def _why(reasons: set[str]) -> str:
+    """A promotion's reasons as one string (sorted, joined by ``+``)."""
+    return "+".join(sorted(reasons))

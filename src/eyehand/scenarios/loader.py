@@ -13,7 +13,8 @@ description = "..." # optional: one line, shown by `eyehand list` and `eyehand r
 [[agents]]         # name, height (m), posture (seated|standing), position [x,y], heading_deg,
                    # hand (right|left), memory (iconic|layered), attention (passive|normal|active),
                    # gaze_deg [azimuth, elevation] (initial line of sight, chest frame),
-                   # upper_arm, forearm (m; default Winter's 0.186 H and 0.146 H)
+                   # upper_arm, forearm (m; default Winter's 0.186 H and 0.146 H),
+                   # task [object names] (kept in long-term memory from the first sight)
 [[events]]         # see eyehand.world.script: at | when (+delay), do, and the action's keys
 [expect.AGENT]     # optional: status, phases (the expected outcome, for checks)
 ```
@@ -64,6 +65,7 @@ AGENT_KEYS = {
     "gaze_deg",
     "upper_arm",
     "forearm",
+    "task",
 }
 EXPECT_KEYS = {"status", "phases"}
 SHAPES = ("box", "sphere", "cylinder", "capsule", "mesh")
@@ -252,6 +254,17 @@ def _check_names(data: dict, text: str, source: str) -> None:
                 f"{other}; an added object needs a new name"
             )
         objects[name] = where
+
+
+def _task(v, objects: set, where: str, text: str) -> None:
+    """An agent's ``task``: a list of names of the scenario's objects."""
+    if not isinstance(v, list) or not all(isinstance(x, str) and x for x in v):
+        raise ScenarioError(f"{where}: task = {v!r}{_line_of(text, 'task')} must be a list of object names")
+    for x in v:
+        if x not in objects:
+            raise ScenarioError(
+                f"{where}: unknown object {x!r} in task{_line_of(text, 'task')}; known: {', '.join(sorted(objects)) or '(none)'}"
+            )
 
 
 def _check_references(data: dict, text: str, source: str) -> None:
@@ -445,6 +458,8 @@ def validate(data: dict, text: str = "", source: str = "scenario") -> dict:
         for k, choices in AGENT_CHOICES.items():
             if k in a:
                 _str(a[k], where, k, text, choices)
+        if "task" in a:
+            _task(a["task"], {o["name"] for o in data.get("objects", [])}, where, text)
         text = text_all
     for i, e in enumerate(data.get("events", [])):
         where = f"{source} [[events]] #{i + 1}"
@@ -564,7 +579,32 @@ def build_world(
     world.update_scene()
     for i, e in enumerate(data.get("events", [])):
         world.script.add(e, where=f"[[events]] #{i + 1}")
+    for name, targets in task_objects(data).items():
+        world.agent(name).set_task(targets)
     return world
+
+
+def task_objects(data: dict) -> dict[str, list[str]]:
+    """The objects each agent's task names: its ``task`` key, then the targets of its scripted
+    ``reach`` and ``pick_up`` requests and the named ``place`` of its ``put_down`` (objects in the
+    scene from the start; one added by the script is marked when its request comes, as any reach
+    target). Agent name -> object names, in order of first mention, without repeats."""
+    start = {o["name"] for o in data.get("objects", [])}
+    out: dict[str, list[str]] = {}
+    for a in data.get("agents", []):
+        for name in a.get("task", []):
+            out.setdefault(a["name"], [])
+            if name not in out[a["name"]]:
+                out[a["name"]].append(name)
+    for e in data.get("events", []):
+        name = e.get("target") if e.get("do") in ("reach", "pick_up") else None
+        if e.get("do") == "put_down" and isinstance(e.get("place"), str):
+            name = e["place"]
+        if name in start:
+            names = out.setdefault(e["agent"], [])
+            if name not in names:
+                names.append(name)
+    return out
 
 
 def duration(data: dict) -> float:

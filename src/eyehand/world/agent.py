@@ -583,6 +583,17 @@ class Agent:
         else:
             self.memory.forget(self.world.object_named(target).object_id)
 
+    def set_task(self, targets) -> list[int]:
+        """The objects this agent's task names (names): its memory keeps them in LTM from the
+        first sight (``memory.mark_task``, reason ``"task"``; docs/memory.md). Returns their ids."""
+        if isinstance(targets, str):
+            raise ValueError(f"targets must be a list of object names, got the string {targets!r}")
+        ids = [self.world.object_named(name).object_id for name in targets]
+        mark = getattr(self.memory, "mark_task", None)
+        if mark is not None:
+            mark(ids, self.world.time)
+        return ids
+
     def set_gaze_now(self, azimuth: float, elevation: float) -> None:
         """Set the line of sight at once (no movement), in the chest frame, rad. The head carries
         the gaze model's final shares (:class:`~eyehand.behaviour.gaze.GazeParams`: 69% of the
