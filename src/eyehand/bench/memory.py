@@ -7,7 +7,12 @@ For each model (``iconic``, ``layered``) and each size ``n`` the memory first ho
   observation (look time / n);
 - ``observe_one``: one look that sees one object while the other ``n - 1`` are classified through a
   batched view query (in view or not, covered or not), per look;
-- ``head_motion``: ``on_view_moved`` for a 1-degree head yaw, per motion (all ``n`` re-expressed).
+- ``head_motion``: ``on_view_moved`` for a 1-degree head yaw, per motion (all ``n`` re-expressed);
+- ``observe_table`` and ``observe_table_quality``: one look that sees all ``n`` objects as the scan
+  delivers them (a vision ``Percept`` with an ``ObservationTable``), per observation: without the
+  estimate-quality terms (no box cut, exact estimates), and with them (every other box cut, the
+  estimates' standard deviations 1-5 cm along the view axes: the moved test's quality terms and
+  the refinement of cut views). ``quality_ratio`` is with / without (medians).
 
 Each figure is the median and p99 of ``repeats`` timed calls, microseconds
 (``time.perf_counter_ns``). The peer is the obvious unbatched memory: a dict of ``Observation``
@@ -70,6 +75,54 @@ def _naive_head_motion(obs: dict, old2new: np.ndarray) -> dict:
     return out
 
 
+def _table_percept(ids, P, time_s: float, quality: bool, rng):
+    """A vision Percept whose ObservationTable holds the points P (n, 3): with ``quality`` every
+    other box cut (both sides of the x axis) and standard deviations 1-5 cm; else none."""
+    from eyehand.transforms import spherical_from_cartesian
+    from eyehand.vision.camera import Camera
+    from eyehand.vision.percept import Percept
+    from eyehand.vision.scan import ObservationTable
+
+    n = len(ids)
+    sph = spherical_from_cartesian(P)
+    pix = np.full(n, 40, dtype=np.int64)
+    extra = {}
+    if quality:
+        cut = np.where(np.arange(n) % 2 == 0, 3, 0).astype(np.int64)
+        sig = rng.uniform(0.01, 0.05, (n, 3)) * np.where(cut[:, None] != 0, 1.0, 0.2)
+        extra = {"cut": cut, "outline_seen": np.where(cut != 0, 0.6, 1.0), "sigma": sig}
+    elif "cut" in ObservationTable.__init__.__code__.co_varnames:
+        extra = {"cut": np.zeros(n, dtype=np.int64), "outline_seen": np.ones(n), "sigma": np.zeros((n, 3))}
+    tab = ObservationTable(np.asarray(ids, dtype=np.int64), sph, pix, time_s, **extra)
+    cam = Camera(width=8, height=6)
+    return Percept(
+        time_s,
+        np.eye(4),
+        tab,
+        np.zeros((cam.height, cam.width), dtype=np.int32),
+        np.full((cam.height, cam.width), np.inf, dtype=np.float32),
+        cam,
+    )
+
+
+def _bench_table(make, n: int, repeats: int, seed: int, quality: bool) -> dict:
+    """Per-observation cost of table looks that see all n objects (see the module doc)."""
+    rng = np.random.default_rng(seed)
+    P = _points(rng, n)
+    ids = np.arange(1, n + 1)
+    mem = make()
+    mem.observe(_table_percept(ids, P, 0.0, quality, rng), 0.0)
+    looks = [
+        _table_percept(ids, P + rng.normal(0.0, 0.001, P.shape), 0.01 * (k + 1), quality, rng) for k in range(repeats)
+    ]
+    ns = []
+    for k, look in enumerate(looks):
+        a = time.perf_counter_ns()
+        mem.observe(look, 0.01 * (k + 1))
+        ns.append((time.perf_counter_ns() - a) / n)
+    return _stats_us(ns)
+
+
 def _bench_model(make, n: int, repeats: int, seed: int) -> dict:
     from eyehand.memory import observations_from_points
     from eyehand.transforms import rot_z, transform
@@ -108,8 +161,13 @@ def _bench_model(make, n: int, repeats: int, seed: int) -> dict:
         mem.on_view_moved(pose, new)
         ns_head.append(time.perf_counter_ns() - a)
         pose = new
+    plain = _bench_table(make, n, repeats, seed, quality=False)
+    qual = _bench_table(make, n, repeats, seed, quality=True)
     return {
         "setup_s": setup_s,
+        "observe_table": plain,
+        "observe_table_quality": qual,
+        "quality_ratio": qual["median_us"] / plain["median_us"],
         "observe_all_per_observation": _stats_us(ns_all),
         "observe_one": _stats_us(ns_one),
         "head_motion": _stats_us(ns_head),
@@ -137,7 +195,8 @@ def run(json: bool = False, sizes=SIZES, repeats: int = 300, seed: int = 0) -> d
     which decides how to print it).
 
     Keys: ``models`` {model: {str(n): {setup_s, observe_all_per_observation, observe_one,
-    head_motion, remembered}}} with ``{median_us, p99_us}`` leaves; ``peer`` {str(n):
+    head_motion, observe_table, observe_table_quality, quality_ratio, remembered}}} with
+    ``{median_us, p99_us}`` leaves; ``peer`` {str(n):
     {head_motion}}; ``ratios`` {str(n): peer / iconic head-motion median}; ``repeats``.
     """
     from eyehand.memory import IconicMemory, LayeredMemory
@@ -185,6 +244,16 @@ def table(res: dict) -> str:
         "peer = dict of Observation re-expressed one by one; head-motion ratio peer / iconic: "
         + ", ".join(f"{n}: {v:.1f}x" for n, v in res["ratios"].items())
     )
+    lines.append("")
+    head = f"{'model':<8} {'objects':>7} | {'table look, per obs':>19} | {'+ quality terms':>17} | {'ratio':>5}"
+    lines += [head, "-" * len(head)]
+    for name, by_n in res["models"].items():
+        for n, r in by_n.items():
+            a, b = r["observe_table"], r["observe_table_quality"]
+            lines.append(
+                f"{name:<8} {n:>7} | {a['median_us']:10.3f} / {a['p99_us']:6.2f} | "
+                f"{b['median_us']:8.3f} / {b['p99_us']:6.2f} | {r['quality_ratio']:5.2f}"
+            )
     return "\n".join(lines)
 
 
