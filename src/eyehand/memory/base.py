@@ -260,7 +260,7 @@ def unpack_percept(percept, view: ViewQuery | None) -> tuple[list[Observation], 
     ``place_in_view``/``place_covered`` become the view query unless ``view`` is given), a Mapping
     id -> Observation, or an iterable of Observations. Checks types, ids and duplicates.
     """
-    if _is_vision_percept(percept):
+    if is_vision_percept(percept):
         # Trusted fast path: the scan built these (unique ids >= 1, finite, distance > near > 0),
         # and a crowd look carries hundreds of them: skip the per-observation checks.
         return percept.observations, (percept if view is None else _checked_view(view))
@@ -308,7 +308,8 @@ def _checked_view(view):
     return view
 
 
-def _is_vision_percept(obj) -> bool:
+def is_vision_percept(obj) -> bool:
+    """Is ``obj`` a vision ``Percept`` (exactly that type: its queries and arrays are trusted)?"""
     from ..vision.percept import Percept
 
     return type(obj) is Percept

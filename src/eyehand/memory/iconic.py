@@ -38,6 +38,7 @@ from .base import (
     ViewQuery,
     Visibility,
     check_object_id,
+    is_vision_percept,
     unpack_percept,
 )
 from .events import KIND_ORDER, EventKind, EventLog, MemoryEvent
@@ -469,7 +470,11 @@ class IconicMemory:
             in_view = covered = np.zeros(len(r), dtype=bool)
         else:
             P = self._P_view[r]
-            in_view = _batched(view, "places_in_view", "place_in_view", P)
+            if is_vision_percept(view):  # what its places_in_view answers, without the projection
+                percept: Any = view
+                in_view = percept.camera.in_view(P)
+            else:
+                in_view = _batched(view, "places_in_view", "place_in_view", P)
             covered = np.zeros(len(r), dtype=bool)
             if in_view.any():
                 covered[in_view] = _batched(view, "places_covered", "place_covered", P[in_view])

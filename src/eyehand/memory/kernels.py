@@ -76,13 +76,6 @@ def _apply_row(T, p0, p1, p2, out, r, one):
     out[r, 2] = _mm3t(p0, p1, p2, T, 2, one) + T[2, 3]
 
 
-@numba.njit(cache=True, nogil=True)
-def reexpress(T, P_anchor, P_view, n):
-    """P_view[:n] = apply(T, P_anchor[:n]) (T the anchor2view pose)."""
-    for r in range(n):
-        _apply_row(T, P_anchor[r, 0], P_anchor[r, 1], P_anchor[r, 2], P_view, r, n == 1)
-
-
 @numba.njit(cache=True, nogil=True, inline="always")
 def _sandwich_t(M, S, out):
     """out = M.T @ S @ M summed as numpy's einsum("ki,nkl,lj->nij") sums one row."""
