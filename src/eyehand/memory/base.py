@@ -7,6 +7,7 @@ paper's :class:`~eyehand.memory.IconicMemory` and the richer
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from enum import Enum
@@ -294,12 +295,18 @@ def unpack_percept(percept, view: ViewQuery | None) -> tuple[list[Observation], 
         if oid in seen:
             raise ValueError(f"object id {oid} appears twice in one percept")
         seen.add(oid)
-        vals = (obs.azimuth, obs.elevation, obs.distance, obs.time)
-        if not all(np.isfinite(v) for v in vals):
+        if not (_finite(obs.azimuth) and _finite(obs.elevation) and _finite(obs.distance) and _finite(obs.time)):
             raise ValueError(f"observation must be finite, got {obs!r}")
         if obs.distance <= 0.0:
             raise ValueError(f"observation distance must be > 0 m, got {obs!r}")
     return observations, (None if view is None else _checked_view(view))
+
+
+def _finite(v) -> bool:
+    """np.isfinite(v) for one number, in plain Python for a float (the usual case)."""
+    if type(v) is float:
+        return math.isfinite(v)
+    return bool(np.isfinite(v))
 
 
 def _checked_view(view):
