@@ -398,3 +398,27 @@ def test_layered_memory_on_the_kernels_matches_the_numpy_store():
         assert a.stm.keys() == b.stm.keys() and a.ltm.keys() == b.ltm.keys()
         _assert_same(a.store, b.store)
     assert not any(40 <= i < 45 for i in a.known_ids())  # the own body is never held
+
+
+def test_image_query_kernel_answers_as_the_percept():
+    from eyehand.memory import kernels
+    from eyehand.scenarios import build_world, load
+
+    w = build_world(load("bar-visible"))
+    w.run(0.5)
+    p = w.agent("alice").state.percept
+    c = p.camera
+    rng = np.random.default_rng(4)
+    y = rng.uniform(-0.5, 1.2 * c.far, 4000)
+    P = np.column_stack(
+        [rng.uniform(-1.2, 1.2, 4000) * c.tan_half_h * y, y, rng.uniform(-1.2, 1.2, 4000) * c.tan_half_v * y]
+    )
+    P[:500, 0] = P[:500, 1] * c.tan_half_h * rng.choice([-1.0, 1.0], 500)  # on the frustum's sides
+    P[500:1000, 1] = rng.uniform(0.3, 3.0, 500)  # near: where the table and the glass are
+    rows = np.arange(len(P), dtype=np.int64)
+    in_view, covered = np.empty(len(P), dtype=bool), np.empty(len(P), dtype=bool)
+    cam = (c.cx, c.cy, c.fx, c.fy, float(c.width), float(c.height), c.near, c.far, c.tan_half_h, c.tan_half_v)
+    kernels.query_image(rows, P, p.ids, p.depth, cam, 0.05, in_view, covered)
+    np.testing.assert_array_equal(in_view, p.places_in_view(P))
+    np.testing.assert_array_equal(covered, p.places_covered(P))
+    assert 100 < in_view.sum() < len(P) and covered.sum() > 20

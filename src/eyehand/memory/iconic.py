@@ -47,6 +47,7 @@ from .uncertainty import PositionUncertainty, covariance_along, sample_along
 _FRAMES = ("view", "world", "shoulder", "anchor")
 _VIS = tuple(Visibility)  # int8 code -> Visibility
 _CODE = {v: np.int8(i) for i, v in enumerate(_VIS)}
+_COVER_MARGIN = 0.05  # m: Percept.places_covered's default margin (a surface this much nearer covers)
 MIN_ABSENT_PIXELS = 8  # last seen this big (pixels) or more: a look that misses it says "absent"
 _SEEN, _OUT, _OCC, _ABS, _NOT, _PART = (
     _CODE[v]
@@ -468,13 +469,16 @@ class IconicMemory:
             return
         if view is None:
             in_view = covered = np.zeros(len(r), dtype=bool)
+        elif is_vision_percept(view):  # its places_in_view / places_covered, in one kernel call
+            percept: Any = view
+            c = percept.camera
+            cam = (c.cx, c.cy, c.fx, c.fy, float(c.width), float(c.height), c.near, c.far, c.tan_half_h, c.tan_half_v)
+            in_view = np.empty(len(r), dtype=bool)
+            covered = np.empty(len(r), dtype=bool)
+            _k.query_image(r, self._P_view, percept.ids, percept.depth, cam, _COVER_MARGIN, in_view, covered)
         else:
             P = self._P_view[r]
-            if is_vision_percept(view):  # what its places_in_view answers, without the projection
-                percept: Any = view
-                in_view = percept.camera.in_view(P)
-            else:
-                in_view = _batched(view, "places_in_view", "place_in_view", P)
+            in_view = _batched(view, "places_in_view", "place_in_view", P)
             covered = np.zeros(len(r), dtype=bool)
             if in_view.any():
                 covered[in_view] = _batched(view, "places_covered", "place_covered", P[in_view])

@@ -496,3 +496,25 @@ def set_pose(T, V2A, A2V, P_anchor, P_view, n):
     one = n == 1
     for r in range(n):
         _apply_row(A2V, P_anchor[r, 0], P_anchor[r, 1], P_anchor[r, 2], P_view, r, one)
+
+
+@numba.njit(cache=True, nogil=True)
+def query_image(rows, P_view, id_img, depth_img, cam, margin, in_view_out, covered_out):
+    """A vision percept's place queries for the rows' places, as ``Percept.places_in_view`` and
+    ``Percept.places_covered`` answer them: in the frustum (near..far, within the half-angle
+    tangents), and, for those in it, a nearer surface (an id, a depth less than the place's minus
+    ``margin``) at the pixel the place projects to. ``cam`` = (cx, cy, fx, fy, width, height,
+    near, far, tan_half_h, tan_half_v)."""
+    cx, cy, fx, fy = cam[0], cam[1], cam[2], cam[3]
+    width, height = int(cam[4]), int(cam[5])
+    near, far, tan_h, tan_v = cam[6], cam[7], cam[8], cam[9]
+    for q in range(len(rows)):
+        r = rows[q]
+        x, y, z = P_view[r, 0], P_view[r, 1], P_view[r, 2]
+        ok = (y >= near) and (y <= far) and (abs(x) <= y * tan_h) and (abs(z) <= y * tan_v)
+        in_view_out[q] = ok
+        covered_out[q] = False
+        if ok:
+            i = min(int(math.floor(cx + fx * x / y)), width - 1)
+            j = min(int(math.floor(cy - fy * z / y)), height - 1)
+            covered_out[q] = id_img[j, i] != 0 and depth_img[j, i] < y - margin
