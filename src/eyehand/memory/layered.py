@@ -25,12 +25,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..validate import check_nonnegative, check_positive
+from . import kernels as _k
 from .base import REASONS, Belief, ViewQuery, check_object_id
 from .events import KIND_ORDER, EventKind, EventLog, MemoryEvent
 from .iconic import IconicMemory, check_time, optional_limit
 from .uncertainty import PositionUncertainty
 
 LAYERS = ("iconic", "stm", "ltm")
+_NONE = np.zeros(0, dtype=np.int64)
 
 
 @dataclass(frozen=True, slots=True)
@@ -172,6 +174,7 @@ class LayeredMemory:
         # ids in the store but no longer in the iconic layer (held by STM/LTM only): a small set
         self._outside: set[int] = set()
         self._last: float | None = None
+        self._task: set[int] = set()  # ids the agent's task names (mark_task)
 
     # ---------------------------------------------------------------- view motion
     @property
@@ -201,30 +204,37 @@ class LayeredMemory:
         events = self.store.observe(percept, t, eye2world, view)
         self._last = t
         st = self.store
-        seen = st.seen_mask
-        ids_seen = st.ids[seen]
-        items_seen = st.items[seen]
-        P = st.P_in_view[seen]
-        norm = np.linalg.norm(P, axis=1)
-        looked = P[:, 1] >= np.cos(self.rules.look_cone) * norm
-        sc = self.rules.scene_cone
-        in_scene = P[:, 1] >= np.cos(sc) * norm if sc is not None else np.zeros(len(P), dtype=bool)
+        ids_seen, items_seen, looked, in_scene = st.seen_in_cones(self.rules.look_cone, self.rules.scene_cone)
         if self._outside:  # seen: in the iconic layer again
             self._outside.difference_update(ids_seen.tolist())
         seen_items = set(items_seen.tolist())
         for layer in (self.stm, self.ltm):
-            for item, entry in layer.items():
-                if item in seen_items:
-                    entry.refreshed = t
+            if len(layer) <= len(seen_items):
+                for item, entry in layer.items():
+                    if item in seen_items:
+                        entry.refreshed = t
+            else:
+                for item in seen_items:
+                    found = layer.get(item)
+                    if found is not None:
+                        found.refreshed = t
         reasons: dict[int, set[str]] = {int(i): {"looked_at"} for i in items_seen[looked]}
         scene = set(items_seen[in_scene].tolist())
         if self.rules.promote_moving:
             for e in events:
                 if e.kind is EventKind.MOVED:
                     reasons.setdefault(st.item_of(e.object_id), set()).add("moving")
+        task: set[int] = set()
+        if self._task:  # task objects seen while LTM does not hold them: into LTM now
+            task = {it for it in map(st.item_of, self._task.intersection(ids_seen.tolist())) if it not in self.ltm}
         mine: list[MemoryEvent] = []
-        for item in sorted(reasons.keys() | scene):
-            self._promote(item, t, reasons.get(item, {"scene"}), to_ltm=item in scene, out=mine, stm=item in reasons)
+        for item in sorted(reasons.keys() | scene | task):
+            why = reasons.get(item, {"scene"} if item in scene else set())
+            if item in task:
+                why = why | {"task"}
+            to_ltm = item in scene or (item in task and self.rules.reach_to_ltm)
+            stm = item in reasons or (item in task and not self.rules.reach_to_ltm)
+            self._promote(item, t, why, to_ltm=to_ltm, out=mine, stm=stm)
         mine += self._forget_by_limits(t)
         mine.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
         self.events.emit_all(mine)
@@ -239,11 +249,19 @@ class LayeredMemory:
 
     def _promote(self, oid: int, t: float, reasons: set[str], to_ltm: bool, out: list, stm: bool = True) -> None:
         e = self.stm.get(oid)
+        if e is None and not stm and to_ltm:
+            f = self.ltm.get(oid)
+            if f is not None:  # seen again in the scene: refresh its scene-memory entry
+                f.refreshed = t
+                f.rehearsals = max(f.rehearsals, 1)
+                f.last_rehearsal = t
+                f.reasons |= reasons
+                return
         if e is None and not stm:  # straight into the scene memory
             e = LayerEntry(oid, t, t, 1, set(reasons), t)
         elif e is None:
             e = self.stm[oid] = LayerEntry(oid, t, t, 1, set(reasons), t)
-            out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="stm"))
+            out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="stm", reason=_why(reasons)))
         else:
             if t - e.last_rehearsal >= self.rules.rehearsal_interval:
                 e.rehearsals += 1
@@ -254,12 +272,43 @@ class LayeredMemory:
             f = self.ltm.get(oid)
             if f is None:
                 self.ltm[oid] = LayerEntry(oid, t, t, e.rehearsals, set(e.reasons), e.last_rehearsal)
-                out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="ltm"))
+                out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="ltm", reason=_why(reasons)))
             else:
                 f.refreshed = t
                 f.rehearsals = max(f.rehearsals, e.rehearsals)
                 f.last_rehearsal = e.last_rehearsal
                 f.reasons |= e.reasons
+
+    def mark_task(self, object_ids, time: float) -> list[int]:
+        """Mark ``object_ids`` as the objects the agent's task names (reason ``"task"``).
+
+        A task object enters LTM (the scene memory, with a ``promoted`` event, ``reason="task"``)
+        at once if it is remembered, else when it is first seen, and again whenever it is seen
+        while LTM no longer holds it (with ``rules.reach_to_ltm`` False: STM instead). It does not
+        enter STM by being named.
+        The marks add up over calls. Returns the ids promoted now, ascending.
+        """
+        t = check_time("time", time)
+        ids = sorted({check_object_id(i) for i in object_ids})
+        if self._last is not None and t < self._last:
+            raise ValueError(f"time must not go back: got {t!r} after {self._last!r}")
+        self._task.update(ids)
+        now = [oid for oid in ids if self.store.believed(oid) is not None]
+        if not now:
+            return []
+        self._last = t
+        out: list[MemoryEvent] = []
+        for item in sorted({self.store.item_of(oid) for oid in now}):
+            self._promote(item, t, {"task"}, self.rules.reach_to_ltm, out, stm=not self.rules.reach_to_ltm)
+        out += self._forget_by_limits(t)
+        out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
+        self.events.emit_all(out)
+        return now
+
+    @property
+    def task_objects(self) -> frozenset[int]:
+        """The ids marked by :meth:`mark_task`."""
+        return frozenset(self._task)
 
     def mark_interest(self, object_id, time: float, reason: str = "reach_target") -> bool:
         """Promote a remembered object because the behaviour cares about it (e.g. a reach request).
@@ -297,19 +346,16 @@ class LayeredMemory:
         st = self.store
         # iconic layer (per stored id): by time since seen, then capacity by recency (ties: smaller id kept)
         ids, times, items = st.ids, st.last_seen, st.items
-        if self._outside:
-            in_iconic = ~np.isin(ids, np.fromiter(self._outside, dtype=np.int64, count=len(self._outside)))
-        else:
-            in_iconic = np.ones(len(ids), dtype=bool)
-        keep = in_iconic.copy()
+        out_ids = np.array(sorted(self._outside), dtype=np.int64) if self._outside else _NONE
         r = self.retention["iconic"]
-        if r.max_age is not None:
-            keep &= (t - times) <= r.max_age
-        if r.capacity is not None and int(keep.sum()) > r.capacity:
-            alive = np.nonzero(keep)[0]
-            order = np.lexsort((ids[alive], -times[alive]))
-            keep[alive[order[r.capacity :]]] = False
-        left_rows = np.nonzero(in_iconic & ~keep)[0]
+        left_rows = _k.leaving_iconic(
+            ids,
+            times,
+            out_ids,
+            t,
+            -1.0 if r.max_age is None else float(r.max_age),
+            -1 if r.capacity is None else int(r.capacity),
+        )
         left = ids[left_rows].tolist()
         self._outside.update(left)
         left_layer = dict.fromkeys(left, "iconic")  # id -> the layer it left last
@@ -508,3 +554,7 @@ class LayeredMemory:
         """Where a hand felt ``object_id``: see :meth:`observe_sensed`."""
         s = check_positive("sigma", sigma)
         return self.observe_sensed(object_id, p_in_view, s * s * np.eye(3), time, "touch", eye2world)
+
+def _why(reasons: set[str]) -> str:
+    """A promotion's reasons as one string (sorted, joined by ``+``)."""
+    return "+".join(sorted(reasons))
