@@ -555,6 +555,7 @@ class LayeredMemory:
         s = check_positive("sigma", sigma)
         return self.observe_sensed(object_id, p_in_view, s * s * np.eye(3), time, "touch", eye2world)
 
+
 def _why(reasons: set[str]) -> str:
     """A promotion's reasons as one string (sorted, joined by ``+``)."""
     return "+".join(sorted(reasons))
