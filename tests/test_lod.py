@@ -105,21 +105,48 @@ def test_grid_culling_is_exact(crowd_scene, monkeypatch):
 
 
 def test_near_objects_are_drawn_at_full_detail():
-    """A body segment 1 m away projects far above LOD_PX: the LOD image equals the full one."""
+    """Objects projecting above LOD_MID_PX are drawn at full detail, one between LOD_PX and
+    LOD_MID_PX with its coarse mesh (same id, about the same box), one under CULL_PX not at all."""
     from eyehand.scene import Scene
 
     s = Scene()
-    s.add_capsule((0, 0, 0), (0, 0, -0.25), 0.035, transform(t=(0.1, 1.0, 0.0)))
     cam = Camera()
-    # about 1.3 px of radius, centred on a pixel centre: culled; about 3 px: full detail
+    arm = s.add_capsule((0, 0, 0), (0, 0, -0.25), 0.035, transform(t=(0.1, 0.6, 0.1)))
+    near = s.add_sphere(0.15, transform(t=(0.4, 1.2, 0.0)))
+    # about 1.3 px of radius, centred on a pixel centre: culled; about 3 px: the coarse mesh
     far = s.add_sphere(0.1, transform(t=(0.5 * 5.0 / cam.fx, 5.0, -0.5 * 5.0 / cam.fy)))
     mid = s.add_sphere(0.15, transform(t=(-0.3, 3.0, 0.0)))
     a = make_renderer("builtin", cam, lod=False).render(s, np.eye(4))[0]
     r = make_renderer("builtin", cam, lod=True)
     b = r.render(s, np.eye(4))[0]
-    assert far in a and far not in b and mid in b
-    np.testing.assert_array_equal(np.where(a == far, 0, a), b)
-    assert r.objects_drawn == 2 and r.objects_coarse == 0
+    assert far in a and far not in b and mid in b and arm in b and near in b
+    changed = (a == far) | (a == mid) | (b == mid)
+    np.testing.assert_array_equal(a[~changed], b[~changed])
+    assert r.objects_drawn == 3 and r.objects_coarse == 0 and r.objects_mid == 1
+    box_a, box_b = _boxes(a)[mid], _boxes(b)[mid]
+    assert abs(box_a[1] - box_b[1]) <= 0.5 and abs(box_a[2] - box_b[2]) <= 0.5
+    assert 0.7 <= box_b[0] / box_a[0] <= 1.3  # about the same pixels
+
+
+def test_coarse_meshes_are_closed_outward_and_near_the_surface():
+    from eyehand.vision.lod import SCALE, coarse_mesh
+
+    for shape, params in (
+        ("sphere", {"radius": 0.2}),
+        ("cylinder", {"radius": 0.1, "height": 0.3}),
+        ("capsule", {"p0": (0.0, 0.1, 0.0), "p1": (0.2, 0.3, -0.1), "radius": 0.05}),
+    ):
+        V, F = coarse_mesh(shape, params)
+        # closed: every edge is shared by exactly two faces, in opposite directions
+        edges = {(int(F[k, i]), int(F[k, (i + 1) % 3])) for k in range(len(F)) for i in range(3)}
+        assert len(edges) == 3 * len(F) and all((b, a) in edges for a, b in edges)
+        c = V.mean(axis=0)
+        n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+        assert np.all(np.einsum("ij,ij->i", n, V[F].mean(axis=1) - c) > 0)  # outward
+        r = params["radius"]
+        if shape == "sphere":
+            np.testing.assert_allclose(np.linalg.norm(V, axis=1), SCALE * r)
+    assert coarse_mesh("box", {"extents": (1, 1, 1)}) is None
 
 
 def test_lod_flag_must_be_a_bool():

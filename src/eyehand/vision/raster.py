@@ -28,6 +28,11 @@ import numpy as np
 
 SUB_BITS = 8
 SUB = 1 << SUB_BITS
+LOD_MID_PX = 6.0
+"""Level of detail: an object whose bounding sphere projects to a radius under this many pixels
+(and at least ``LOD_PX``) is drawn with its coarse mesh (:mod:`eyehand.vision.lod`: an
+icosahedron for a sphere, hexagonal prisms for cylinders and capsules; boxes and loaded meshes
+keep their full detail)."""
 LOD_PX = 2.0
 """Level of detail: an object whose bounding sphere projects to a radius under this many pixels
 is drawn as its object-frame bounding box (12 triangles). docs/vision.md gives the agreement."""
@@ -38,6 +43,8 @@ agreement with full detail, measured on ids of at least ``AGREEMENT_MIN_PIXELS``
 AGREEMENT_MIN_PIXELS = 6
 """Ids with at least this many pixels at full detail are the ones level of detail must keep
 (tests/test_lod.py: at least 99% of them over 200 views of a 1000-agent crowd)."""
+SPAN_MIN_WIDTH = 8
+"""Triangles whose pixel box is at least this wide are traversed by covered spans per row."""
 GUARD = 8.0  # guard band, in half-image widths beyond the image centre
 
 # outcode bits
@@ -87,7 +94,10 @@ def _raster_tri(X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, o
 
     Coverage from the fixed-point positions ``X, Y`` (integer edge functions, top-left rule);
     depth from the unsnapped float positions ``u, v`` and ``1/y`` per vertex, so snapping never
-    tilts the depth plane.
+    tilts the depth plane. ``1/y`` is evaluated at each pixel centre from the plane equation (not
+    accumulated along the row), so a pixel's value does not depend on how the triangle is
+    traversed: narrow boxes test every pixel centre branch-free, wide ones compute each row's
+    covered span from the edge functions in integers (exact: the same pixels) and visit only it.
     """
     area = (X1 - X0) * (Y2 - Y0) - (Y1 - Y0) * (X2 - X0)
     if area == 0:
@@ -149,37 +159,73 @@ def _raster_tri(X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, o
     else:
         A = 0.0
         B = 0.0
-    iz_row = iy0 + B * (j0 + 0.5 - v0) + A * (i0 + 0.5 - u0)
+    # iz at pixel centre (i, j) = c0 + B j + A i, one rounding order for every traversal
+    c0 = iy0 + A * (0.5 - u0) + B * (0.5 - v0)
     if i0 == i1 and j0 == j1:
         # one pixel centre in the box (common for far, small triangles): no loops to mispredict
-        if (r0 | r1 | r2) >= 0 and iz_row * depth[j0, i0] > 1.0 and iz_far <= iz_row <= iz_near:
+        iz = (c0 + B * j0) + A * i0
+        if (r0 | r1 | r2) >= 0 and iz * depth[j0, i0] > 1.0 and iz_far <= iz <= iz_near:
             ids[j0, i0] = oid
-            depth[j0, i0] = 1.0 / iz_row
+            depth[j0, i0] = 1.0 / iz
+        return
+    last = i1 - i0
+    if last < SPAN_MIN_WIDTH:
+        for j in range(j0, j1 + 1):
+            e0 = r0
+            e1 = r1
+            e2 = r2
+            cj = c0 + B * j
+            # Branch-free row: small triangles enter and leave the coverage test every row, and a
+            # mispredicted branch per pixel costs more than computing and selecting both outcomes.
+            # "Nearer than the stored depth d" is iz * d > 1 (d = +inf on background passes).
+            for i in range(i0, i1 + 1):
+                iz = cj + A * i
+                d = depth[j, i]
+                win = ((e0 | e1 | e2) >= 0) & (iz * d > 1.0) & (iz >= iz_far) & (iz <= iz_near)
+                ids[j, i] = oid if win else ids[j, i]
+                depth[j, i] = np.float32(1.0 / iz) if win else d
+                e0 += sx0
+                e1 += sx1
+                e2 += sx2
+            r0 += sy0
+            r1 += sy1
+            r2 += sy2
         return
     for j in range(j0, j1 + 1):
-        e0 = r0
-        e1 = r1
-        e2 = r2
-        iz = iz_row
-        # Branch-free row: small triangles enter and leave the coverage test every row, and a
-        # mispredicted branch per pixel costs more than computing and selecting both outcomes.
-        # "Nearer than the stored depth d" is iz * d > 1 (d = +inf on background passes).
-        for i in range(i0, i1 + 1):
+        # the pixel offsets k in 0..last with r + s k >= 0 for all three edges (integers: exact)
+        lo = 0
+        hi = last
+        if sx0 > 0:
+            lo = max(lo, -(r0 // sx0))
+        elif sx0 < 0:
+            hi = min(hi, r0 // -sx0)
+        elif r0 < 0:
+            hi = -1
+        if sx1 > 0:
+            lo = max(lo, -(r1 // sx1))
+        elif sx1 < 0:
+            hi = min(hi, r1 // -sx1)
+        elif r1 < 0:
+            hi = -1
+        if sx2 > 0:
+            lo = max(lo, -(r2 // sx2))
+        elif sx2 < 0:
+            hi = min(hi, r2 // -sx2)
+        elif r2 < 0:
+            hi = -1
+        cj = c0 + B * j
+        for i in range(i0 + lo, i0 + hi + 1):
+            iz = cj + A * i
             d = depth[j, i]
-            win = ((e0 | e1 | e2) >= 0) & (iz * d > 1.0) & (iz >= iz_far) & (iz <= iz_near)
+            win = (iz * d > 1.0) & (iz >= iz_far) & (iz <= iz_near)
             ids[j, i] = oid if win else ids[j, i]
             depth[j, i] = np.float32(1.0 / iz) if win else d
-            e0 += sx0
-            e1 += sx1
-            e2 += sx2
-            iz += A
         r0 += sy0
         r1 += sy1
         r2 += sy2
-        iz_row += B
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def raster_queue(TI, TF, m, ids, depth, iz_far, iz_near):
     """Rasterise the first ``m`` queued triangles (see :func:`_emit`)."""
     H, W = ids.shape
@@ -303,17 +349,18 @@ def render_kernel(
     ----------
     V : (Nv, 3) float64 object-frame vertices (full detail, then every slot's 8 box corners);
     F : (Nf, 3) int32 global vertex indices (full detail, then every slot's 12 box faces)
-    slots : (N, 8) int64 per slot: v_start, v_count, f_start, f_count, id, closed,
-        box v_start, box f_start (the coarse level: 8 vertices, 12 faces)
+    slots : (N, 12) int64 per slot: v_start, v_count, f_start, f_count, id, closed,
+        box v_start, box f_start (the box level: 8 vertices, 12 faces), then v_start, v_count,
+        f_start, f_count of the coarse mesh
     spheres : (N, 4) float64 bounding-sphere centre (object frame) and radius
     poses : (N, 4, 4) object2world; world2eye : (4, 4)
-    cam : (8,) float64 fx, fy, cx, cy, near, far, lod_px, cull_px (0 turns a rule off)
+    cam : (9,) float64 fx, fy, cx, cy, near, far, lod_px, cull_px, mid_px (0 turns a rule off)
     PF : (Nv, 6) float64 scratch (view xyz, 1/y, u, v);
     PI : (Nv, 3) int64 scratch (fixed-point u, v, outcode); poly : (2, 16, 3) float64 scratch
     cells, cell_start, members, wspheres : the scene's spatial index (``Scene.spatial_index``)
     marks : (ceil(N / 64),) int64 zeros (scratch bitmap of candidate slots; left zeroed)
     excl : (k,) int64 slots not drawn
-    counts : (2,) int64 out: objects drawn at full detail, objects drawn as their box
+    counts : (3,) int64 out: objects drawn at full detail, as their box, as their coarse mesh
 
     Returns the number of objects drawn, or -1 if the triangle queue was too small (the caller
     grows it and calls again).
@@ -335,6 +382,7 @@ def render_kernel(
     far = cam[5]
     lod_px = cam[6]
     cull_px = cam[7]
+    mid_px = cam[8]
     fmax = max(fx, fy)
     poly_a = poly[0]
     poly_b = poly[1]
@@ -354,6 +402,7 @@ def render_kernel(
     M = np.empty((3, 4))
     drawn = 0
     coarse = 0
+    mid = 0
     m = 0
     # phase 1: cells -> candidate bitmap
     for k in range(cells.shape[0]):
@@ -419,7 +468,8 @@ def render_kernel(
             ):
                 continue
             use_box = False
-            if lod_px > 0.0 or cull_px > 0.0:
+            use_mid = False
+            if lod_px > 0.0 or cull_px > 0.0 or mid_px > 0.0:
                 yl = ccy - rad
                 if yl > 0.0:
                     # bound on the projected half-size: |du| <= fx r |(x, y)| / (y (y - r))
@@ -429,6 +479,7 @@ def render_kernel(
                     if rpx < cull_px:
                         continue
                     use_box = rpx < lod_px
+                    use_mid = not use_box and rpx < mid_px
             # object -> eye
             for r in range(3):
                 for c in range(4):
@@ -451,7 +502,16 @@ def render_kernel(
                 continue
             drawn += 1
             # a box's corners may stick out of the sphere: clip it like any border object
-            inside = dR < -rad and dL < -rad and dT < -rad and dB < -rad and dN < -rad and dF < -rad and not use_box
+            inside = (
+                dR < -rad
+                and dL < -rad
+                and dT < -rad
+                and dB < -rad
+                and dN < -rad
+                and dF < -rad
+                and not use_box
+                and not use_mid
+            )
             oid = np.int32(slots[s, 4])
             cull = slots[s, 5] != 0
             v0 = slots[s, 0]
@@ -465,6 +525,12 @@ def render_kernel(
                 vn = 8
                 f0 = slots[s, 7]
                 fn = 12
+            elif use_mid and slots[s, 9] > 0:
+                mid += 1
+                v0 = slots[s, 8]
+                vn = slots[s, 9]
+                f0 = slots[s, 10]
+                fn = slots[s, 11]
             for v in range(v0, v0 + vn):
                 x = M[0, 0] * V[v, 0] + M[0, 1] * V[v, 1] + M[0, 2] * V[v, 2] + M[0, 3]
                 y = M[1, 0] * V[v, 0] + M[1, 1] * V[v, 1] + M[1, 2] * V[v, 2] + M[1, 3]
@@ -575,8 +641,9 @@ def render_kernel(
                 if m < 0:
                     return -1
     raster_queue(TI, TF, m, ids, depth, iz_far, iz_near)
-    counts[0] = drawn - coarse
+    counts[0] = drawn - coarse - mid
     counts[1] = coarse
+    counts[2] = mid
     return drawn
 
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..validate import check_rigid_transform
 from .camera import Camera
+from .lod import pack_coarse
 
 RENDERER_KINDS = ("builtin", "gl")
 ENV_VAR = "EYEHAND_RENDERER"
@@ -74,9 +75,19 @@ class BuiltinRenderer:
         """Level of detail: far objects as boxes, sub-pixel ones not drawn (see raster.LOD_PX)."""
         c = self.camera
         self._cam = np.array(
-            [c.fx, c.fy, c.cx, c.cy, c.near, c.far, raster.LOD_PX if lod else 0.0, raster.CULL_PX if lod else 0.0]
+            [
+                c.fx,
+                c.fy,
+                c.cx,
+                c.cy,
+                c.near,
+                c.far,
+                raster.LOD_PX if lod else 0.0,
+                raster.CULL_PX if lod else 0.0,
+                raster.LOD_MID_PX if lod else 0.0,
+            ]
         )
-        self._counts = np.zeros(2, dtype=np.int64)
+        self._counts = np.zeros(3, dtype=np.int64)
         self._poly = np.zeros((2, 16, 3))
         self._w2e = np.eye(4)
         self._nv = -1
@@ -88,21 +99,30 @@ class BuiltinRenderer:
         """Objects drawn in the last frame (survivors of frustum and size culling)."""
         self.objects_coarse = 0
         """Of those, objects drawn as their bounding box (level of detail)."""
+        self.objects_mid = 0
+        """Of those, objects drawn with their coarse mesh (level of detail)."""
 
     def _prepare(self, scene) -> None:
         pk = scene.packed()
         nv0, nf0, nobj = len(pk["vertices"]), len(pk["faces"]), len(pk["ids"])
         nv = nv0 + len(pk["lod_vertices"])
-        if nv > self._nv:
-            n = max(nv, 16)
-            self._PF = np.zeros((n, 6))
-            self._PI = np.zeros((n, 3), dtype=np.int64)
-            self._nv = n
         nq = len(pk["faces"]) + 256  # clipped triangles may fan out into several
         if self._TI is None or len(self._TI) < nq:
             self._TI = np.zeros((nq, 7), dtype=np.int64)
             self._TF = np.zeros((nq, 9))
         ar = np.arange(nobj, dtype=np.int64)
+        nlod = len(pk["lod_vertices"])
+        if self.lod:
+            MV, MF, mid = pack_coarse(scene.objects, nv0 + nlod, nf0 + 12 * nobj)
+        else:
+            MV, MF = np.zeros((0, 3)), np.zeros((0, 3), np.int32)
+            mid = np.zeros((nobj, 4), dtype=np.int64)
+        nv += len(MV)
+        if nv > self._nv:
+            n = max(nv, 16)
+            self._PF = np.zeros((n, 6))
+            self._PI = np.zeros((n, 3), dtype=np.int64)
+            self._nv = n
         self._slots = np.ascontiguousarray(
             np.column_stack(
                 [
@@ -114,15 +134,16 @@ class BuiltinRenderer:
                     pk["closed"],
                     nv0 + 8 * ar,
                     nf0 + 12 * ar,
+                    mid,
                 ]
             )
             .astype(np.int64)
-            .reshape(-1, 8)
+            .reshape(-1, 12)
         )
         self._spheres = np.ascontiguousarray(np.column_stack([pk["center"], pk["radius"]]).reshape(-1, 4))
         # one vertex and face space: full detail, then every slot's box
-        self._V = np.ascontiguousarray(np.concatenate([pk["vertices"], pk["lod_vertices"]]))
-        self._F = np.ascontiguousarray(np.concatenate([pk["faces"], pk["lod_faces"] + nv0]), dtype=np.int32)
+        self._V = np.ascontiguousarray(np.concatenate([pk["vertices"], pk["lod_vertices"], MV]))
+        self._F = np.ascontiguousarray(np.concatenate([pk["faces"], pk["lod_faces"] + nv0, MF]), dtype=np.int32)
         self._marks = np.zeros((nobj + 63) // 64, dtype=np.int64)
         self._version = scene.geometry_version
         self._scene = scene
@@ -190,6 +211,7 @@ class BuiltinRenderer:
             self._TF = np.zeros((len(self._TI), 9))
         self.objects_drawn = n
         self.objects_coarse = int(self._counts[1])
+        self.objects_mid = int(self._counts[2])
         return ids, depth
 
     def close(self) -> None:

@@ -1,0 +1,163 @@
+"""The middle level of detail of the builtin renderer: coarse closed meshes of the primitives.
+
+A sphere becomes an icosahedron (20 triangles instead of 80), a cylinder a hexagonal prism (20
+instead of 48), a capsule a hexagonal prism with a pointed cap at each end (24 instead of 64);
+boxes (12 triangles) and loaded meshes keep their full detail. The vertices lie slightly outside
+the true surface (by ``SCALE``) so that the coarse silhouette covers about the same pixels as the
+true one: the face centres then lie slightly inside it. Meshes are made once per distinct shape
+(a crowd's bodies share a few dozen) and kept in a bounded cache.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+SCALE = 1.08
+"""Coarse vertices are placed at this many radii (between an inscribed and a circumscribed
+polygon, so the silhouette's area is about that of the true one)."""
+SECTIONS = 6
+
+_PHI = (1.0 + 5.0**0.5) / 2.0
+_ICO_V = np.array(
+    [
+        [-1, _PHI, 0],
+        [1, _PHI, 0],
+        [-1, -_PHI, 0],
+        [1, -_PHI, 0],
+        [0, -1, _PHI],
+        [0, 1, _PHI],
+        [0, -1, -_PHI],
+        [0, 1, -_PHI],
+        [_PHI, 0, -1],
+        [_PHI, 0, 1],
+        [-_PHI, 0, -1],
+        [-_PHI, 0, 1],
+    ],
+    dtype=np.float64,
+)
+_ICO_V /= np.linalg.norm(_ICO_V, axis=1, keepdims=True)
+_ICO_F = np.array(
+    [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ],
+    dtype=np.int64,
+)
+
+_CACHE: dict = {}
+_CACHE_MAX = 4096
+
+
+def _outward(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Wind every face of a convex mesh outward (normal away from the vertex mean)."""
+    c = V.mean(axis=0)
+    a, b, d = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    n = np.cross(b - a, d - a)
+    flip = np.einsum("ij,ij->i", n, (a + b + d) / 3.0 - c) < 0.0
+    F = F.copy()
+    F[flip, 1], F[flip, 2] = F[flip, 2], F[flip, 1].copy()
+    return F
+
+
+def _prism(p0, p1, r, tips: bool):
+    """Hexagonal rings of radius ``SCALE r`` about p0 and p1 (plus a tip beyond each end)."""
+    p0 = np.asarray(p0, dtype=np.float64)
+    p1 = np.asarray(p1, dtype=np.float64)
+    ax = p1 - p0
+    length = float(np.linalg.norm(ax))
+    ax = ax / length if length > 0.0 else np.array([0.0, 0.0, 1.0])
+    u = np.cross(ax, [1.0, 0.0, 0.0] if abs(ax[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(ax, u)
+    ang = 2.0 * np.pi * np.arange(SECTIONS) / SECTIONS
+    ring = SCALE * r * (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * v)
+    k = SECTIONS
+    V = [p0 + ring, p1 + ring]
+    F = []
+    for i in range(k):
+        j = (i + 1) % k
+        F += [[i, j, k + j], [i, k + j, k + i]]
+    if tips:
+        V.append(np.stack([p0 - r * ax, p1 + r * ax]))
+        t0, t1 = 2 * k, 2 * k + 1
+        for i in range(k):
+            j = (i + 1) % k
+            F += [[t0, j, i], [t1, k + i, k + j]]
+    else:
+        for i in range(1, k - 1):
+            F += [[0, i + 1, i], [k, k + i, k + i + 1]]
+    V = np.concatenate(V)
+    return V, _outward(V, np.array(F, dtype=np.int64))
+
+
+def coarse_mesh(shape: str, params: dict):
+    """``(vertices (n, 3) float64, faces (m, 3) int64)`` of the coarse level of a primitive in
+    its object frame (closed, outward winding), or None when the shape keeps its full detail."""
+    if shape == "sphere":
+        key: tuple = ("sphere", float(params["radius"]))
+    elif shape == "cylinder":
+        key = ("cylinder", float(params["radius"]), float(params["height"]))
+    elif shape == "capsule":
+        key = ("capsule", tuple(params["p0"]), tuple(params["p1"]), float(params["radius"]))
+    else:
+        return None
+    out = _CACHE.get(key)
+    if out is None:
+        if shape == "sphere":
+            out = (SCALE * key[1] * _ICO_V, _ICO_F)
+        elif shape == "cylinder":
+            h = 0.5 * key[2]
+            out = _prism((0.0, 0.0, -h), (0.0, 0.0, h), key[1], tips=False)
+        else:
+            out = _prism(key[1], key[2], key[3], tips=True)
+        for a in out:
+            a.setflags(write=False)
+        if len(_CACHE) < _CACHE_MAX:
+            _CACHE[key] = out
+    return out
+
+
+def pack_coarse(objects, v_base: int, f_base: int):
+    """The coarse level of every object in slot order.
+
+    Returns ``(V (n, 3), F (m, 3) int32 global indices, columns (N, 4) int64)``: per slot the
+    vertex start, vertex count, face start and face count of its coarse mesh (all 0 for a box
+    or a loaded mesh, drawn at full detail). ``v_base`` / ``f_base``: where the coarse rows start
+    in the renderer's vertex and face arrays.
+    """
+    cols = np.zeros((len(objects), 4), dtype=np.int64)
+    Vs = []
+    Fs = []
+    nv = v_base
+    nf = f_base
+    for s, o in enumerate(objects):
+        cm = coarse_mesh(o.shape, o.params)
+        if cm is None:
+            continue
+        V, F = cm
+        cols[s] = (nv, len(V), nf, len(F))
+        Vs.append(V)
+        Fs.append(F + nv)
+        nv += len(V)
+        nf += len(F)
+    V = np.concatenate(Vs) if Vs else np.zeros((0, 3))
+    F = np.concatenate(Fs).astype(np.int32) if Fs else np.zeros((0, 3), np.int32)
+    return V, F, cols
