@@ -90,13 +90,13 @@ def _prism(p0, p1, r, tips: bool):
     ang = 2.0 * np.pi * np.arange(SECTIONS) / SECTIONS
     ring = SCALE * r * (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * v)
     k = SECTIONS
-    V = [p0 + ring, p1 + ring]
+    parts = [p0 + ring, p1 + ring]
     F = []
     for i in range(k):
         j = (i + 1) % k
         F += [[i, j, k + j], [i, k + j, k + i]]
     if tips:
-        V.append(np.stack([p0 - r * ax, p1 + r * ax]))
+        parts.append(np.stack([p0 - r * ax, p1 + r * ax]))
         t0, t1 = 2 * k, 2 * k + 1
         for i in range(k):
             j = (i + 1) % k
@@ -104,7 +104,7 @@ def _prism(p0, p1, r, tips: bool):
     else:
         for i in range(1, k - 1):
             F += [[0, i + 1, i], [k, k + i, k + i + 1]]
-    V = np.concatenate(V)
+    V = np.concatenate(parts)
     return V, _outward(V, np.array(F, dtype=np.int64))
 
 
