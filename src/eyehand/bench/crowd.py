@@ -19,14 +19,15 @@ import numpy as np
 from ..validate import TIME_EPS
 
 
-def _one(n_agents: int, seconds: float, seed: int = 0, warmup: float = 0.25) -> dict:
+def _one(n_agents: int, seconds: float, seed: int = 0, warmup: float = 0.25, threads: int | None = None) -> dict:
+    """One crowd size: ``threads`` is the world's render threads (None: its default, 2 on 2 cores)."""
     from ..scenarios import build_world, load
 
     data = load("bar-crowd", agents=n_agents, seed=seed)
     gc.collect()
     rss0 = _rss_mb()
     t0 = time.perf_counter()
-    w = build_world(data, record=False, score_events=False)  # the simulation, not its evaluation
+    w = build_world(data, record=False, score_events=False, threads=threads)  # the simulation, not its evaluation
     setup = time.perf_counter() - t0
     w.run(warmup)  # compile/caches, first looks
     for k in w.stage_seconds:
@@ -114,12 +115,13 @@ def long_run(n_agents: int = 100, minutes: float = 10.0, seed: int = 0, reach_ev
 SIZES = (10, 100, 300, 1000, 3000)
 
 
-def run(sizes=SIZES, seconds: float | None = None, seed: int = 0) -> dict:
-    """One row per crowd size (key: the size as a string), then the curve's summary."""
+def run(sizes=SIZES, seconds: float | None = None, seed: int = 0, threads: int | None = None) -> dict:
+    """One row per crowd size (key: the size as a string), then the curve's summary.
+    ``threads``: the world's render threads (None: its default)."""
     rows = {}
     for n in sizes:
         secs = seconds if seconds is not None else (3.0 if n <= 100 else 1.0)
-        rows[str(n)] = _one(int(n), secs, seed)
+        rows[str(n)] = _one(int(n), secs, seed, threads=threads)
     real_time = [r["agents"] for r in rows.values() if r["realtime_factor"] >= 1.0]
     out = {
         "benchmark": "crowd",
@@ -143,7 +145,7 @@ def run(sizes=SIZES, seconds: float | None = None, seed: int = 0) -> dict:
 def print_table(result: dict) -> None:
     print("bar-crowd, built-in renderer, passive attention 5 Hz, 60 Hz simulation, one process")
     print(
-        f"{'agents':>7} {'rt factor':>10} {'tick med ms':>12} {'tick p99 ms':>12} {'renders/s':>10} "
+        f"{'agents':>7} {'threads':>7} {'rt factor':>10} {'tick med ms':>12} {'tick p99 ms':>12} {'renders/s':>10} "
         f"{'vision':>8} {'memory':>8} {'behav.':>8} {'motion':>8} {'scene':>8} {'total us/agent-tick':>20} "
         f"{'RSS MB':>8} {'kB/agent':>9}"
     )
@@ -152,7 +154,7 @@ def print_table(result: dict) -> None:
             continue
         c = r["us_per_agent_tick"]
         print(
-            f"{r['agents']:>7} {r['realtime_factor']:>10.2f} {r['tick_ms_median']:>12.2f} {r['tick_ms_p99']:>12.2f} "
+            f"{r['agents']:>7} {r['threads']:>7} {r['realtime_factor']:>10.2f} {r['tick_ms_median']:>12.2f} {r['tick_ms_p99']:>12.2f} "
             f"{r['renderings_per_s']:>10.0f} {c['vision']:>8.1f} {c['memory']:>8.1f} {c['behaviour']:>8.1f} "
             f"{c['motion']:>8.1f} {c['scene']:>8.1f} {r['us_per_agent_tick_total']:>20.1f} "
             f"{r['rss_mb']:>8.0f} {r['rss_kb_per_agent']:>9.0f}"
