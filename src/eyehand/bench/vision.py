@@ -125,12 +125,12 @@ def _stats(times_s) -> dict:
     return {"median_ms": float(np.median(t)), "p99_ms": float(np.percentile(t, 99)), "frames": int(len(t))}
 
 
-def _time_builtin(scene, eye, exclude, camera, n_frames, kind="builtin"):
+def _time_builtin(scene, eye, exclude, camera, n_frames, kind="builtin", lod=False):
     from eyehand.vision import Scanner, make_renderer
     from eyehand.vision.scan import observations_from_boxes
 
     t0 = time.perf_counter()
-    r = make_renderer(kind, camera)
+    r = make_renderer(kind, camera, lod=lod) if kind == "builtin" else make_renderer(kind, camera)
     sc = Scanner()
     ids = np.empty(camera.shape, np.int32)
     dep = np.empty(camera.shape, np.float32)
@@ -322,7 +322,7 @@ def _guard(fn, *args):
 def run(
     n_frames: int = 200,
     json: bool = False,
-    backends=("builtin", "gl", "pybullet", "mujoco"),
+    backends=("builtin", "builtin-lod", "gl", "pybullet", "mujoco"),
     scaling: bool = True,
     seed: int = 0,
 ) -> dict:
@@ -330,8 +330,10 @@ def run(
     JSON-serialisable either way, the CLI decides how to print it).
 
     Keys: ``backends`` {name: {median_ms, p99_ms, frames, setup_s, observations} or
-    {unavailable}}, ``scene`` (objects, triangles, resolution), ``ratios`` (peer / builtin),
-    ``scaling`` {``objects``: rows, ``resolution``: rows} with the builtin backend.
+    {unavailable}} (``builtin-lod``: the builtin backend with level of detail, as the world's
+    peripheral eye), ``scene`` (objects, triangles, resolution), ``ratios`` (peer / builtin),
+    ``scaling`` {``objects``: rows (full detail, then ``lod_median_ms``, ``lod_p99_ms``),
+    ``resolution``: rows} with the builtin backend.
     """
     from eyehand.vision import Camera
 
@@ -349,6 +351,8 @@ def run(
     }
     fns = {
         "builtin": lambda: _time_builtin(scene, eye, exclude, camera, n_frames),
+        # the world's peripheral eye: level of detail by projected size (docs/vision.md)
+        "builtin-lod": lambda: _time_builtin(scene, eye, exclude, camera, n_frames, lod=True),
         "gl": lambda: _time_builtin(scene, eye, exclude, camera, n_frames, "gl"),
         "pybullet": lambda: _time_pybullet(scene, eye, exclude, camera, max(20, n_frames // 5)),
         "mujoco": lambda: _time_mujoco(scene, eye, exclude, camera, max(20, n_frames // 5)),
@@ -363,12 +367,15 @@ def run(
         for n in (10, 100, 1000):
             sc, e, ex, _ = build_scene(n, seed)
             r = _time_builtin(sc, e, ex, camera, max(20, n_frames // 4))
+            rl = _time_builtin(sc, e, ex, camera, max(20, n_frames // 4), lod=True)
             rows_o.append(
                 {
                     "objects": len(sc),
                     "triangles": int(sum(len(o.mesh.faces) for o in sc.objects)),
                     "median_ms": r["median_ms"],
                     "p99_ms": r["p99_ms"],
+                    "lod_median_ms": rl["median_ms"],
+                    "lod_p99_ms": rl["p99_ms"],
                 }
             )
         rows_r = []
@@ -399,7 +406,8 @@ def format_table(res: dict) -> str:
         for r in res["scaling"]["objects"]:
             lines.append(
                 f"  {r['objects']:>5} objects {r['triangles']:>6} tris  "
-                f"median {r['median_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms"
+                f"median {r['median_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  "
+                f"lod median {r['lod_median_ms']:.3f} ms  p99 {r['lod_p99_ms']:.3f} ms"
             )
         lines.append("scaling (builtin): resolution")
         for r in res["scaling"]["resolution"]:
