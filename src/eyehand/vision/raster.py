@@ -13,7 +13,8 @@ Rules (identical on every machine, deterministic):
   tests. Candidates are drawn in slot order, so culling never changes which of two surfaces at
   the same depth wins.
 - Level of detail (``lod=True``; the world's peripheral eye uses it): an object projecting under
-  ``LOD_PX`` pixels is drawn as its bounding box, one under ``CULL_PX`` not at all.
+  ``LOD_MID_PX`` pixels is drawn with its coarse mesh (:mod:`eyehand.vision.lod`), one under
+  ``LOD_PX`` as its bounding box, one under ``CULL_PX`` not at all.
 - Back faces of closed (watertight) meshes are
   culled. Triangles crossing the near plane (or a guard band 8x the image around it) are clipped
   in view space (Sutherland-Hodgman), not dropped. Pixels beyond ``far`` are discarded.
@@ -371,8 +372,9 @@ def render_kernel(
     in depth go to the earlier slot as before) into a queue of screen triangles; rasterise the
     queue in one tight loop (which compiles to much faster code than rasterising inside the
     object loop). Level of detail: an object whose bounding sphere projects to a radius under
-    ``lod_px`` pixels is drawn as its object-frame bounding box, one under ``cull_px`` not at all
-    (its conservative bound leaves it a few pixels at most).
+    ``mid_px`` pixels is drawn with its coarse mesh (if it has one), under ``lod_px`` pixels as
+    its object-frame bounding box, under ``cull_px`` not at all (its conservative bound leaves it
+    a few pixels at most).
     """
     fx = cam[0]
     fy = cam[1]

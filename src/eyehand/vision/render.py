@@ -72,7 +72,8 @@ class BuiltinRenderer:
         if not isinstance(lod, bool):
             raise ValueError(f"lod must be True or False, got {lod!r}")  # noqa: TRY004 (project rule)
         self.lod = lod
-        """Level of detail: far objects as boxes, sub-pixel ones not drawn (see raster.LOD_PX)."""
+        """Level of detail: small objects coarse, far ones as boxes, sub-pixel ones not drawn
+        (see raster.LOD_MID_PX, LOD_PX, CULL_PX)."""
         c = self.camera
         self._cam = np.array(
             [
@@ -225,9 +226,10 @@ def make_renderer(kind: str | None = None, camera: Camera | None = None, lod: bo
     ----------
     kind : ``"builtin"``, ``"gl"`` or None (then ``$EYEHAND_RENDERER``, else ``"builtin"``)
     camera : Camera (default ``Camera()``: 128 x 128, 120 x 90 deg)
-    lod : level of detail and size culling of the builtin backend (far objects drawn as their
-        bounding box, sub-pixel ones not at all; see :mod:`eyehand.vision.raster`). Off by
-        default: every object in the frustum at full detail, the exact rules. The world's
+    lod : level of detail and size culling of the builtin backend (small objects drawn with a
+        coarse mesh, smaller ones as their bounding box, sub-pixel ones not at all; see
+        :mod:`eyehand.vision.raster` and :mod:`eyehand.vision.lod`). Off by default: every
+        object in the frustum at full detail, the exact rules. The world's
         peripheral eye turns it on. The gl backend always draws full detail.
 
     Raises
