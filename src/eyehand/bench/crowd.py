@@ -1,7 +1,7 @@
 """Benchmark: ``bar-crowd`` at several sizes, simulated seconds per wall second, and the cost per
 agent-tick split into vision (render + scan), memory (observe + re-expression), behaviour (decide)
 and motion (trajectories, gaze, forward kinematics). Built-in renderer, passive attention at 5 Hz,
-60 Hz simulation, one process (renders of one tick on the world's threads, 2 on 2 cores).
+60 Hz simulation, one process (renders of one tick on the world's threads: its default, 1, or threads).
 
 The cost curve (default sizes 10, 100, 300, 1000, 3000 in one run), the ratio of the cost per
 agent-tick at 1000 agents to that at 100 per stage (``flatness_1000_over_100``: flat within 2x is
@@ -32,16 +32,18 @@ def _one(
     warmup: float = 0.25,
     sound_every_s: float | None = None,
     sound_db: float = SOUND_DB,
+    threads: int | None = None,
 ) -> dict:
     """One crowd run; with ``sound_every_s`` an impact sound (``sound_db`` at 1 m, no source: it
-    enters no memory, but a loud one turns heads) at a seeded place among the agents, that often."""
+    enters no memory, but a loud one turns heads) at a seeded place among the agents, that often.
+    ``threads`` is the world's render threads (None: the world's default)."""
     from ..scenarios import build_world, load
 
     data = load("bar-crowd", agents=n_agents, seed=seed)
     gc.collect()
     rss0 = _rss_mb()
     t0 = time.perf_counter()
-    w = build_world(data, record=False, score_events=False)  # the simulation, not its evaluation
+    w = build_world(data, record=False, score_events=False, threads=threads)  # the simulation, not its evaluation
     setup = time.perf_counter() - t0
     w.run(warmup)  # compile/caches, first looks
     for k in w.stage_seconds:
@@ -180,12 +182,13 @@ def hearing_cost(
 SIZES = (10, 100, 300, 1000, 3000)
 
 
-def run(sizes=SIZES, seconds: float | None = None, seed: int = 0) -> dict:
-    """One row per crowd size (key: the size as a string), then the curve's summary."""
+def run(sizes=SIZES, seconds: float | None = None, seed: int = 0, threads: int | None = None) -> dict:
+    """One row per crowd size (key: the size as a string), then the curve's summary.
+    ``threads``: the world's render threads (None: its default)."""
     rows = {}
     for n in sizes:
         secs = seconds if seconds is not None else (3.0 if n <= 100 else 1.0)
-        rows[str(n)] = _one(int(n), secs, seed)
+        rows[str(n)] = _one(int(n), secs, seed, threads=threads)
     real_time = [r["agents"] for r in rows.values() if r["realtime_factor"] >= 1.0]
     out = {
         "benchmark": "crowd",
@@ -209,7 +212,7 @@ def run(sizes=SIZES, seconds: float | None = None, seed: int = 0) -> dict:
 def print_table(result: dict) -> None:
     print("bar-crowd, built-in renderer, passive attention 5 Hz, 60 Hz simulation, one process")
     print(
-        f"{'agents':>7} {'rt factor':>10} {'tick med ms':>12} {'tick p99 ms':>12} {'renders/s':>10} "
+        f"{'agents':>7} {'threads':>7} {'rt factor':>10} {'tick med ms':>12} {'tick p99 ms':>12} {'renders/s':>10} "
         f"{'vision':>8} {'memory':>8} {'behav.':>8} {'motion':>8} {'scene':>8} {'total us/agent-tick':>20} "
         f"{'RSS MB':>8} {'kB/agent':>9}"
     )
@@ -218,7 +221,7 @@ def print_table(result: dict) -> None:
             continue
         c = r["us_per_agent_tick"]
         print(
-            f"{r['agents']:>7} {r['realtime_factor']:>10.2f} {r['tick_ms_median']:>12.2f} {r['tick_ms_p99']:>12.2f} "
+            f"{r['agents']:>7} {r['threads']:>7} {r['realtime_factor']:>10.2f} {r['tick_ms_median']:>12.2f} {r['tick_ms_p99']:>12.2f} "
             f"{r['renderings_per_s']:>10.0f} {c['vision']:>8.1f} {c['memory']:>8.1f} {c['behaviour']:>8.1f} "
             f"{c['motion']:>8.1f} {c['scene']:>8.1f} {r['us_per_agent_tick_total']:>20.1f} "
             f"{r['rss_mb']:>8.0f} {r['rss_kb_per_agent']:>9.0f}"
