@@ -1,7 +1,7 @@
 """Benchmark: ``bar-crowd`` at several sizes, simulated seconds per wall second, and the cost per
 agent-tick split into vision (render + scan), memory (observe + re-expression), behaviour (decide)
 and motion (trajectories, gaze, forward kinematics). Built-in renderer, passive attention at 5 Hz,
-60 Hz simulation, one process (renders of one tick on the world's threads: its default, 1, or threads).
+60 Hz simulation, one process (renders of one tick on the world's threads, 2 on 2 cores).
 
 The cost curve (default sizes 10, 100, 300, 1000, 3000 in one run), the ratio of the cost per
 agent-tick at 1000 agents to that at 100 per stage (``flatness_1000_over_100``: flat within 2x is

@@ -10,6 +10,7 @@ out of everything that feeds decisions).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Hashable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -94,8 +95,7 @@ class World:
         Keep per-tick telemetry (joint angles, hand, gaze, phase, beliefs) for exports.
     threads : int, optional
         Threads that render the agents' views of one tick in parallel (built-in renderer; its
-        kernels release the GIL). Default 1: on the shared 2-core machine two threads gained
-        nothing measurable (docs/vision.md); 2 is worth trying where a core is free. Percepts
+        kernels release the GIL). Default: 2 on a machine with 2 or more cores, else 1. Percepts
         are a pure function of the scene and the eye pose, and memory is updated afterwards in
         agent order, so the run is the same whatever the thread count.
     """
@@ -127,7 +127,7 @@ class World:
         self.scheduler = AttentionScheduler(self.dt)
         self._eyes = Eyes(renderer, camera)
         if threads is None:
-            threads = 1
+            threads = 2 if (os.cpu_count() or 1) >= 2 and self._eyes.kind == "builtin" else 1
         if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 64:
             raise ValueError(f"threads must be an integer in 1..64, got {threads!r}")  # each has its own renderers
         if threads > 1 and self._eyes.kind != "builtin":
