@@ -323,6 +323,7 @@ class Agent:
         self.followups: list[ReachRequest] = []  # a drink or put-down waiting for the pick-up under way
         self.events: list = []  # (time, kind, object_name) of non-body objects, for summary.json
         self.contacts: list[ContactEvent] = []  # where an arm stopped against something
+        self._other_hand_answer: tuple | None = None  # ((percept, object id, geometry version), answer)
         self._last_touch: tuple[str, int, float] | None = None  # (segment, object, time) of the latest touch
         self.arm_plans: list[tuple[float, str, str]] = []  # (time, side, planner status) of each arm movement
         self.body_ids: np.ndarray = np.zeros(0, dtype=np.int64)
@@ -797,14 +798,22 @@ class Agent:
         obs = fresh_observation(st.percept, self._fresh_after(), object_id)
         if obs is None:
             return False
+        # the answer depends only on the look, the object and the bodies' hands: asked every tick
+        # of a reach, it is worked out once per look
+        key = (st.percept, int(object_id), self.world.scene.geometry_version)
+        cached = self._other_hand_answer
+        if cached is not None and cached[0][0] is key[0] and cached[0][1:] == key[1:]:
+            return cached[1]
         hands = self.world.hand_segment_ids() - set(self.hand_ids)
         table = st.percept.observations
         mask = np.fromiter((int(i) in hands for i in table.ids.tolist()), dtype=bool, count=len(table.ids))
-        if not mask.any():
-            return False
-        # the other bodies' hands in this look, in the same view frame as the object: one array
-        P = cartesian_from_spherical(table.sph[mask])
-        return bool((np.linalg.norm(P - obs.p_in_view(), axis=1) < HELD_NEAR_M).any())
+        answer = False
+        if mask.any():
+            # the other bodies' hands in this look, in the same view frame as the object: one array
+            P = cartesian_from_spherical(table.sph[mask])
+            answer = bool((np.linalg.norm(P - obs.p_in_view(), axis=1) < HELD_NEAR_M).any())
+        self._other_hand_answer = (key, answer)
+        return answer
 
     @property
     def hand_ids(self) -> tuple[int, ...]:
