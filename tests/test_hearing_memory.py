@@ -153,3 +153,41 @@ def test_reach_for_a_heard_object_is_a_memory_reach_to_the_heard_place(seed):
     assert alice.memory.believed(gid).sense == "sight"  # the later sight corrected it
     assert r.final_error < 0.02
     assert any(k == "first_heard" and n == "glass" for _, k, n in alice.events)
+
+
+def test_a_voice_heard_before_the_speaker_is_seen_enters_memory_at_the_head():
+    """bar-conversation: Bob speaks at 1.0 s, his head out of Alice's view; her memory takes it at the
+    heard place (sense ``heard``, a ``first_heard`` event on the head), within the ear's error."""
+    from eyehand.scenarios import build_world, load
+
+    w = build_world(load("bar-conversation"), record=False)
+    alice, bob = w.agents["alice"], w.agents["bob"]
+    events = []
+    alice.memory.subscribe(lambda e: events.append((e.time, e.kind.value, e.object_id)))
+    w.run(1.05)
+    belief = alice.memory.believed(bob.head_id)
+    assert belief is not None and belief.sense == "heard"
+    assert (1.0, "first_heard", bob.head_id) in [(round(t, 6), k, i) for t, k, i in events]
+    assert not any(k == "first_seen" and i == bob.head_id for _, k, i in events)  # his head was not seen
+    obs, p_heard = alice.heard[0]
+    assert obs.source == "bob" and obs.kind == "speech"
+    E = alice.state.eye2world
+    p_world = E[:3, :3] @ belief.p_in_view + E[:3, 3]
+    assert np.allclose(p_world, p_heard, atol=1e-9)  # the belief is the heard place itself
+    true_head = bob.eye2world[:3, 3]
+    # the heard direction is off by at most a few SD of the side's azimuth error (about 10 deg)
+    u_true = (true_head - alice.eye2world[:3, 3]) / np.linalg.norm(true_head - alice.eye2world[:3, 3])
+    u_heard = (p_heard - alice.eye2world[:3, 3]) / np.linalg.norm(p_heard - alice.eye2world[:3, 3])
+    assert math.degrees(math.acos(float(np.clip(u_true @ u_heard, -1.0, 1.0)))) < 40.0
+
+
+def test_footsteps_enter_no_memory():
+    w = World(seed=0)
+    w.add_object("table", "box", extents=(1.0, 0.7, 0.04), position=(0.0, 0.62, 0.70))
+    alice = w.add_agent("alice", posture_name="seated")
+    w.add_agent("bob", posture_name="standing", position=(-2.0, -1.5), heading=0.0)
+    w.emit_sound(60.0, 0.1, source="bob", position=(-2.0, -1.5, 0.0), kind="footstep")
+    w.run(0.1)
+    assert alice.heard and alice.heard[0][0].kind == "footstep"
+    bob = w.agents["bob"]
+    assert alice.memory.sense_of(bob.head_id) != "heard"

@@ -1668,10 +1668,13 @@ class Agent:
 
     def _remember_heard(self, obs: AuditoryObservation, head2world_R: np.ndarray, p_heard: np.ndarray) -> None:
         """A heard object enters memory at the heard place, with the localisation's uncertainty
-        (docs/hearing.md#hearing-in-memory). Sounds of agents (speech, footsteps) and of no source
-        do not: their bodies are tracked by sight."""
+        (docs/hearing.md#hearing-in-memory). A speaker's voice is heard at its head: it updates the
+        speaker's body (one item in memory). Footsteps (they sound at the feet, not at the head the
+        source names) and sounds of no source do not enter memory."""
         observe_heard = getattr(self.memory, "observe_heard", None)
-        if observe_heard is None or obs.source_id <= 0 or obs.source in self.world.agents:
+        if observe_heard is None or obs.source_id <= 0:
+            return
+        if obs.source in self.world.agents and obs.kind != "speech":
             return
         if obs.source_id not in self.world.scene:
             return
