@@ -290,11 +290,14 @@ def test_a_signal_swallowed_during_the_imports_still_stops_the_run(tmp_path, mon
         return real(*a, **kw)
 
     monkeypatch.setattr(scen, "build_world", swallowing)
+    # the handler before the run (default_int_handler; SIG_IGN in a job started with `&` by a shell
+    # without job control): the CLI must put it back
+    before = signal.getsignal(signal.SIGINT)
     out = tmp_path / "out"
     assert main(["run", "bar-visible", "--out", str(out), "--quiet"]) == 130
     assert "interrupted by SIGINT" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == []
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    assert signal.getsignal(signal.SIGINT) is before  # restored
 
 
 def _eyehand(*args):
