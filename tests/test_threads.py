@@ -12,6 +12,7 @@ from eyehand.scenarios import build_world, load
 
 
 def _run(data, threads: int, seconds: float):
+    before = set(threading.enumerate())  # other tests' worlds may still hold their worker threads
     w = build_world(data, record=False, threads=threads)
     assert w.threads == threads
     w.run(seconds)
@@ -19,7 +20,7 @@ def _run(data, threads: int, seconds: float):
     poses = w.scene.poses.copy()
     renders = sum(a.n_renderings for a in w.agents.values())
     # the worker thread exists only once a tick had two or more agents due
-    workers = [t for t in threading.enumerate() if t.name.startswith("eyehand-vision")]
+    workers = [t for t in threading.enumerate() if t not in before and t.name.startswith("eyehand-vision")]
     assert bool(workers) == (threads > 1)
     w.close()
     return summary, poses, renders
