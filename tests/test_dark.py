@@ -47,14 +47,13 @@ def run_dark(seed: int, data=None):
     w = build_world(data, seed=seed, record=False, score_events=False)
     alice = w.agents["alice"]
     table = w.object_named("table").object_id
-    seen_in_dark = []
+    obs = Obstacles.from_scene(w.scene, ids=[table])  # the table never moves
     worst = np.inf
     n0 = None
     while w.time < duration(data) - 1e-9:
         w.step()
         if w.time > 1.0 + 1e-9:
             n0 = alice.state.n_renderings if n0 is None else n0
-        obs = Obstacles.from_scene(w.scene, ids=[table])
         for side in ("right", "left"):
             chain = alice.state.motor.chain(side)
             sh2w = shoulder2world(alice.model, alice.state.frames2world, side)
@@ -63,8 +62,7 @@ def run_dark(seed: int, data=None):
         r = alice.requests[0] if alice.requests else None
         if r is not None and r.done:
             break
-    seen_in_dark.append(alice.state.n_renderings - (n0 or 0))
-    return alice.requests[0], w, worst, seen_in_dark[0]
+    return alice.requests[0], w, worst, alice.state.n_renderings - (n0 or 0)
 
 
 def _check(r, w, worst, looks, budget):

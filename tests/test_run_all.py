@@ -51,7 +51,6 @@ def test_the_real_file_keeps_its_hand_written_sections(run_all, tmp_path):
     assert "reach table TAGONE" in one and "vision table TAGONE" in one and "crowd table TAGONE" in one
     # the old generated tables are gone, the hand-written text between sections is kept
     assert "backend     median ms" not in one
-    assert "Of the builtin frame" not in src or "Of the builtin frame" in one
     before_crowd_notes = src.index("### Issue 17")
     assert src[before_crowd_notes : src.index("## Arm planning")] in one
     assert one.startswith("<!-- run_all:begin header -->\n# Benchmarks")

@@ -3,6 +3,7 @@ never a downloaded one) through Playwright."""
 
 from __future__ import annotations
 
+import contextlib
 import io
 import re
 import shutil
@@ -39,10 +40,10 @@ def _sim_time(page) -> float:
     return float(m.group(1))
 
 
-@pytest.fixture
-def viewer(tmp_path):
-    scen = tmp_path / "table.toml"
-    scen.write_text(SCENARIO, encoding="utf-8")
+@contextlib.contextmanager
+def serving(scen):
+    """``eyehand view SCEN`` in a subprocess, once it prints its tokened URL (``proc.url``); its
+    output is drained (never blocking its prints) into ``proc.output``; stopped at the end."""
     port = free_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "eyehand.cli", "view", str(scen), "--port", str(port)],
@@ -50,30 +51,38 @@ def viewer(tmp_path):
         stderr=subprocess.STDOUT,
         text=True,
     )
-    lines = []
-    deadline = time.time() + 90
-    while time.time() < deadline:
-        line = proc.stdout.readline()
-        if not line:
-            break
-        lines.append(line)
-        if "eyehand view: serving" in line:
-            break
-    assert any("serving" in x for x in lines), "".join(lines)
-    m = re.search(rf"http://127\.0\.0\.1:{port}/\?token=[A-Za-z0-9_-]{{24,}}", lines[-1])
-    assert m, lines[-1]  # the printed URL carries the token
-    drain = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)  # never block its prints
-    drain.start()
-    proc.output = lines
-    proc.url = m.group(0)
-    yield proc, port
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(20)
-        except subprocess.TimeoutExpired:  # pragma: no cover
-            proc.kill()
-            proc.wait()
+    try:
+        lines = []
+        deadline = time.time() + 90
+        while time.time() < deadline:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            if "eyehand view: serving" in line:
+                break
+        assert any("serving" in x for x in lines), "".join(lines)
+        m = re.search(rf"http://127\.0\.0\.1:{port}/\?token=[A-Za-z0-9_-]{{24,}}", lines[-1])
+        assert m, lines[-1]  # the printed URL carries the token
+        threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True).start()
+        proc.output, proc.url, proc.port = lines, m.group(0), port
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(20)
+            except subprocess.TimeoutExpired:  # pragma: no cover
+                proc.kill()
+                proc.wait()
+
+
+@pytest.fixture
+def viewer(tmp_path):
+    scen = tmp_path / "table.toml"
+    scen.write_text(SCENARIO, encoding="utf-8")
+    with serving(scen) as proc:
+        yield proc, proc.port
 
 
 def test_browser_shows_the_scene_and_drives_a_reach(viewer, tmp_path):
@@ -155,33 +164,15 @@ def test_browser_shows_a_sound(tmp_path):
         + '\n[[events]]\nat = 0.5\ndo = "sound"\nsource = "glass"\nlevel_db = 70.0\nduration = 60.0\nkind = "impact"\n',
         encoding="utf-8",
     )
-    port = free_port()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "eyehand.cli", "view", str(scen), "--port", str(port)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    try:
-        url = None
-        deadline = time.time() + 90
-        while time.time() < deadline and url is None:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            m = re.search(rf"http://127\.0\.0\.1:{port}/\?token=[A-Za-z0-9_-]+", line)
-            url = m.group(0) if m else None
-        assert url, "no URL printed"
-        threading.Thread(target=lambda: proc.stdout.read(), daemon=True).start()
+    with serving(scen) as proc:
         with sync_api.sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
             try:
                 page = browser.new_page(viewport={"width": 1280, "height": 800})
-                page.goto(url)  # the simulation starts now; the sound comes at 0.5 s and lasts 60 s
+                page.goto(proc.url)  # the simulation starts now; the sound comes at 0.5 s and lasts 60 s
                 page.get_by_text("sound: impact glass 70 dB").wait_for(timeout=60_000)
                 assert _sim_time(page) >= 0.5
             finally:
                 browser.close()
-    finally:
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(20) == 0

@@ -91,7 +91,7 @@ def _table_percept(ids, P, time_s: float, quality: bool, rng):
         cut = np.where(np.arange(n) % 2 == 0, 3, 0).astype(np.int64)
         sig = rng.uniform(0.01, 0.05, (n, 3)) * np.where(cut[:, None] != 0, 1.0, 0.2)
         extra = {"cut": cut, "outline_seen": np.where(cut != 0, 0.6, 1.0), "sigma": sig}
-    elif "cut" in ObservationTable.__init__.__code__.co_varnames:
+    else:
         extra = {"cut": np.zeros(n, dtype=np.int64), "outline_seen": np.ones(n), "sigma": np.zeros((n, 3))}
     tab = ObservationTable(np.asarray(ids, dtype=np.int64), sph, pix, time_s, **extra)
     cam = Camera(width=8, height=6)

@@ -130,7 +130,7 @@ def _time_builtin(scene, eye, exclude, camera, n_frames, kind="builtin", lod=Fal
     from eyehand.vision.scan import observations_from_boxes
 
     t0 = time.perf_counter()
-    r = make_renderer(kind, camera, lod=lod) if kind == "builtin" else make_renderer(kind, camera)
+    r = make_renderer(kind, camera, lod=lod)
     sc = Scanner()
     ids = np.empty(camera.shape, np.int32)
     dep = np.empty(camera.shape, np.float32)

@@ -212,6 +212,8 @@ class IconicMemory:
         keep = np.ones(self._n, dtype=bool)
         keep[rows] = False
         m = int(keep.sum())
+        if self._sensed:  # a forgotten belief leaves no heard/touched mark behind
+            clear_sensed(self._sensed, self._ids[rows])
         for name in (
             "_ids",
             "_P_anchor",

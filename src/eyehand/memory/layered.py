@@ -20,7 +20,7 @@ them is seen); the agent's own body is never held (``bodies`` lookup, see ``Icon
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -440,18 +440,7 @@ class LayeredMemory:
             return None
         if b.object_id not in self._outside:
             return b  # the iconic layer holds it: the store's belief, source "iconic", as it is
-        layers = self.layers_of(object_id)
-        return Belief(
-            b.object_id,
-            b.p_in_view,
-            b.time,
-            b.distance_at_seeing,
-            b.u_in_view,
-            b.pixel_count,
-            b.visibility,
-            layers[0],
-            b.sense,
-        )
+        return replace(b, source=self.layers_of(object_id)[0])
 
     def forget(self, object_id=None) -> None:
         """Drop one object from every layer (no event), or everything when None."""

@@ -90,6 +90,18 @@ def _outcode(x, y, z, near, far, tx, tz, gx, gz):
 
 
 @numba.njit(cache=True, inline="always")
+def _edge_span(r, sx, lo, hi):
+    """The offsets k in lo..hi where one edge's integer function r + sx k stays >= 0."""
+    if sx > 0:
+        lo = max(lo, -(r // sx))
+    elif sx < 0:
+        hi = min(hi, r // -sx)
+    elif r < 0:
+        hi = -1
+    return lo, hi
+
+
+@numba.njit(cache=True, inline="always")
 def _raster_tri(X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, oid, W, H, ids, depth, iz_far, iz_near):
     """Rasterise one projected triangle.
 
@@ -194,26 +206,9 @@ def _raster_tri(X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, o
         return
     for j in range(j0, j1 + 1):
         # the pixel offsets k in 0..last with r + s k >= 0 for all three edges (integers: exact)
-        lo = 0
-        hi = last
-        if sx0 > 0:
-            lo = max(lo, -(r0 // sx0))
-        elif sx0 < 0:
-            hi = min(hi, r0 // -sx0)
-        elif r0 < 0:
-            hi = -1
-        if sx1 > 0:
-            lo = max(lo, -(r1 // sx1))
-        elif sx1 < 0:
-            hi = min(hi, r1 // -sx1)
-        elif r1 < 0:
-            hi = -1
-        if sx2 > 0:
-            lo = max(lo, -(r2 // sx2))
-        elif sx2 < 0:
-            hi = min(hi, r2 // -sx2)
-        elif r2 < 0:
-            hi = -1
+        lo, hi = _edge_span(r0, sx0, 0, last)
+        lo, hi = _edge_span(r1, sx1, lo, hi)
+        lo, hi = _edge_span(r2, sx2, lo, hi)
         cj = c0 + B * j
         for i in range(i0 + lo, i0 + hi + 1):
             iz = cj + A * i

@@ -973,17 +973,19 @@ class Agent:
         duration: float,
         target_id: int | None = None,
         frames2world: np.ndarray | None = None,
+        exclude_ids: tuple[int, ...] = (),
     ):
         """Plan an arm movement around the obstacles the agent knows (its memory's objects and the
-        other bodies; the target left out). A reach whose plan fails keeps the direct movement (the
-        contact guard stops it at the first contact) and its goal's status becomes ``blocked``."""
+        other bodies; the target left out, and ``exclude_ids``). A reach whose plan fails keeps the
+        direct movement (the contact guard stops it at the first contact) and its goal's status
+        becomes ``blocked``."""
         st, motor = self.state, self.state.motor
         chain = motor.chain(side)
         q7_goal = np.clip(q7_goal, chain.lower, chain.upper)
         sh2w = shoulder2world(self.model, st.frames2world if frames2world is None else frames2world, side)
         known = set(self.memory.known_ids())
         geo = self.world.geometry
-        held = self._held_ids()  # they move with the hands
+        held = self._held_ids() + tuple(exclude_ids)  # held ones move with the hands
         obstacles = geo.near(sh2w[:3, 3], self.name, known_ids=known, exclude_ids=held)
         status = motor.plan_arm(t, side, q7_goal, duration, st.q, shoulder2world=sh2w, obstacles=obstacles)
         if target_id is not None and status == "goal_in_collision":
@@ -1519,13 +1521,7 @@ class Agent:
         motor.goal_surface = None
         motor.goal_in_world, motor.goal_status = aim, motor.goal_status_of(res, aim, F, side)
         dist = float(np.linalg.norm(self.hand_point_in_world(side) - aim))
-        sh2w = shoulder2world(self.model, F, side)
-        known = set(self.memory.known_ids())
-        obstacles = self.world.geometry.near(
-            sh2w[:3, 3], self.name, known_ids=known, exclude_ids=self._held_ids() + (oid,)
-        )
-        status = motor.plan_arm(t, side, res.q, motor.fitts(dist), st.q, shoulder2world=sh2w, obstacles=obstacles)
-        self.arm_plans.append((float(t), side, status))
+        self._plan_arm(t, side, res.q, motor.fitts(dist), frames2world=F, exclude_ids=(oid,))
         self._note_hand_onset(t)
 
     def _gaze_point(self, p_in_world: np.ndarray, t: float) -> None:

@@ -242,11 +242,11 @@ class Motor:
         behind the shoulder), or the solver's own status when it is not about distance."""
         if res.q is None or res.status == "open_loop":
             return res.status
-        if res.status in ("limited", "max_iterations"):  # at a joint limit: reached if the palm got there anyway
-            miss = float(np.linalg.norm(self.palm_in_world(res.q, side, frames2world) - g_in_world))
-            return "reached" if miss <= PALM_REACHED_M else res.status
         miss = float(np.linalg.norm(self.palm_in_world(res.q, side, frames2world) - g_in_world))
-        return "reached" if miss <= PALM_REACHED_M else "out_of_reach"
+        if miss <= PALM_REACHED_M:
+            return "reached"
+        # at a joint limit the solver's status says why; otherwise the palm is out of reach
+        return res.status if res.status in ("limited", "max_iterations") else "out_of_reach"
 
     def palm_in_world(self, q7: np.ndarray, side: Side, frames2world: np.ndarray) -> np.ndarray:
         """The palm point (world m) with arm ``side`` at ``q7`` and the rest of the body as in

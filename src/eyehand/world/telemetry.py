@@ -18,6 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..transforms import apply
 from ..types import Side
 
 SENSE_COLUMNS = (
@@ -305,7 +306,6 @@ class Telemetry:
         "layer",
     )
     EVENT_COLUMNS = ("time", "agent", "event", "object")
-    SENSE_COLUMNS = SENSE_COLUMNS
 
     def __init__(self, world, beliefs_every: int = 6):
         self.world = world
@@ -318,11 +318,6 @@ class Telemetry:
         self.beliefs: list[tuple] = []
         self.events: list[tuple] = []
         self.sense_log = SenseLog(world)
-
-    @property
-    def senses(self) -> list:
-        """The ``senses.csv`` rows (:data:`SENSE_COLUMNS`)."""
-        return self.sense_log.rows
 
     def extra_tables(self) -> dict[str, tuple[tuple, list]]:
         """Tables besides telemetry, beliefs and events, for the run folder: file -> (header, rows)."""
@@ -366,9 +361,9 @@ class Telemetry:
                     if obj.owner is not None:
                         continue
                     b = a.memory.believed(oid)
-                    p = a.believed_in_world(oid)
-                    if b is None or p is None:
+                    if b is None:
                         continue
+                    p = apply(a.state.eye2world, b.p_in_view)  # Agent.believed_in_world, the belief at hand
                     true = referee.true_position(oid)
                     state = str(getattr(b.visibility, "value", b.visibility))
                     err = float(np.linalg.norm(p - true))
