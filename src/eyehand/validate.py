@@ -29,6 +29,10 @@ _show = show_value
 
 def check_finite_array(name: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
     """Float64 array of the given shape (``-1`` for any length, ``None`` for any shape), all finite."""
+    if type(value) is float and not shape:  # the hot path: a Python float (times, durations)
+        if math.isfinite(value):
+            return np.asarray(value, dtype=np.float64)
+        raise ValueError(f"{name} must be finite, got {_show(value)}")
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: an int beyond float range
@@ -37,7 +41,7 @@ def check_finite_array(name: str, value: Any, shape: tuple[int, ...] | None = No
         ok = arr.ndim == len(shape) and all(s == -1 or s == n for s, n in zip(shape, arr.shape))
         if not ok:
             raise ValueError(f"{name} must have shape {shape}, got shape {arr.shape}: {_show(value)}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got {_show(value)}")
     return arr
 

@@ -637,7 +637,7 @@ class GazeController:
         q = check_finite_array("q", q, (self.model.n_dof,))
         if root2world is not None:
             r = np.asarray(root2world, dtype=np.float64)
-            if r.shape != (4, 4) or not np.array_equal(r, self._root2world):  # validate only when it moved
+            if r.shape != (4, 4) or not (r == self._root2world).all():  # validate only when it moved
                 self._root2world = check_rigid_transform("root2world", root2world).copy()
         root = self._root2world
         if self._pending is not None:

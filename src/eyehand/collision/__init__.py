@@ -9,7 +9,7 @@ penetration depth when they overlap (m). See docs/collision.md.
 
 from .arm import ARM_SEGMENTS, arm_capsule_geometry, arm_capsules
 from .kernels import BOX, CAPSULE, CYLINDER, MESH, SPHERE
-from .obstacles import KIND_NAMES, Obstacles
+from .obstacles import KIND_NAMES, Obstacles, rigid_inverse
 from .queries import (
     Contacts,
     capsule_clearance,
@@ -36,4 +36,5 @@ __all__ = [
     "closest_contacts",
     "path_clearance",
     "path_first_collision",
+    "rigid_inverse",
 ]

@@ -30,7 +30,7 @@ KIND_NAMES = {"box": BOX, "sphere": SPHERE, "cylinder": CYLINDER, "capsule": CAP
 N_PARAMS = 8
 
 
-def _rigid_inverse(T: np.ndarray) -> np.ndarray:
+def rigid_inverse(T: np.ndarray) -> np.ndarray:
     """Inverse of rigid transforms (..., 4, 4)."""
     Rt = np.swapaxes(T[..., :3, :3], -1, -2)
     out = np.zeros(T.shape)
@@ -167,7 +167,7 @@ class Obstacles:
         return cls(
             ids=np.asarray(ids, dtype=np.int64).reshape(m),
             kind=kind,
-            world2object=np.ascontiguousarray(_rigid_inverse(T)),
+            world2object=np.ascontiguousarray(rigid_inverse(T)),
             params=P,
             centre=np.ascontiguousarray(centre),
             bound=bound,
@@ -318,7 +318,7 @@ class Obstacles:
         return Obstacles(
             ids=self.ids,
             kind=self.kind,
-            world2object=np.ascontiguousarray(_rigid_inverse(T)),
+            world2object=np.ascontiguousarray(rigid_inverse(T)),
             params=self.params,
             centre=np.ascontiguousarray(centre),
             bound=self.bound,

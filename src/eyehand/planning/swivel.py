@@ -83,29 +83,34 @@ def swivel_goals(model: BodyModel, side: Side, q_goal, angles) -> np.ndarray:
     R_upper = F[3][:3, :3]  # after the three shoulder joints
     R_hand = F[7][:3, :3]
     Rx3 = rot_axis_angle(chain.axes[3], q[3])
+    lo3, hi3 = (lo[:3] - _LIMIT_TOL).tolist(), (hi[:3] + _LIMIT_TOL).tolist()
+    lo4, hi4 = (lo[4:] - _LIMIT_TOL).tolist(), (hi[4:] + _LIMIT_TOL).tolist()
+    s0, s1, s2, _, s4, s5, s6 = sg.tolist()
+    q0, q1, q2, _, q4, q5, q6 = q.tolist()
     out = []
     for phi in ang:
         R_sw = rot_axis_angle(axis, phi)
         Ru = R_sw @ R_upper
-        best = None
+        best = None  # (distance from q_goal's joints, angles): plain floats, the same tests as arrays
         for a, b, c in _euler_xyz(Ru):
-            q012 = np.array([a * sg[0], b * sg[1], c * sg[2]])
-            if np.all(q012 >= lo[:3] - _LIMIT_TOL) and np.all(q012 <= hi[:3] + _LIMIT_TOL):
-                d = float(np.sum(np.abs(q012 - q[:3])))
+            x, y, z = a * s0, b * s1, c * s2
+            if lo3[0] <= x <= hi3[0] and lo3[1] <= y <= hi3[1] and lo3[2] <= z <= hi3[2]:
+                d = abs(x - q0) + abs(y - q1) + abs(z - q2)
                 if best is None or d < best[0]:
-                    best = (d, q012)
+                    best = (d, (x, y, z))
         if best is None:
             continue
         R_rel = (Ru @ Rx3).T @ R_hand
         best_w = None
         for a, b, c in _euler_zyx(R_rel):
-            q456 = np.array([a * sg[4], b * sg[5], c * sg[6]])
-            if np.all(q456 >= lo[4:] - _LIMIT_TOL) and np.all(q456 <= hi[4:] + _LIMIT_TOL):
-                d = float(np.sum(np.abs(q456 - q[4:])))
+            x, y, z = a * s4, b * s5, c * s6
+            if lo4[0] <= x <= hi4[0] and lo4[1] <= y <= hi4[1] and lo4[2] <= z <= hi4[2]:
+                d = abs(x - q4) + abs(y - q5) + abs(z - q6)
                 if best_w is None or d < best_w[0]:
-                    best_w = (d, q456)
+                    best_w = (d, (x, y, z))
         if best_w is None:
             continue
-        qs = np.clip(np.concatenate([best[1], q[3:4], best_w[1]]), lo, hi)
-        out.append(qs)
-    return np.array(out).reshape(-1, 7)
+        out.append((*best[1], q[3], *best_w[1]))
+    if not out:
+        return np.empty((0, 7))
+    return np.clip(np.array(out, dtype=np.float64), lo, hi)

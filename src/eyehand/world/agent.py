@@ -1019,6 +1019,9 @@ class Agent:
         chain = motor.chain(side)
 
         def first_clear(r):
+            P0, P1, R = arm_capsules(self.model, side, sh2w, r.q[None])
+            if path_clearance(P0, P1, R, obs).min() >= 0.0:  # the model's posture is clear: no alternatives needed
+                return r.q
             Q = np.vstack([r.q[None], swivel_goals(self.model, side, r.q, GOAL_SWIVELS_RAD)])
             if corrector is None:  # the open-loop memory posture: the wrist may bend the hand up off the table
                 W = np.repeat(r.q[None], len(WRIST_GRID), axis=0)

@@ -13,11 +13,11 @@ tick, when an agent first asks. An agent asks for the obstacles near it:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..collision import Obstacles
+from ..collision import Obstacles, rigid_inverse
 
 NEAR_M = 1.0  # obstacles whose bounding sphere comes this close to the shoulder are considered (arm + hand < 0.9 m)
 NEAR_SLACK_M = 0.3  # a cached candidate set holds while the shoulder stays this close to where it was built
@@ -52,6 +52,8 @@ class WorldGeometry:
         self._all = Obstacles.empty()
         self._owner = np.zeros(0, dtype=object)  # agent name per obstacle, "" for objects
         self._near_cache: dict[str, tuple] = {}  # agent -> (place, slots, shapes, ids, body?, built at)
+        self._posed: dict[str, tuple] = {}  # agent -> (scene pose version, candidate set, it re-posed)
+        self._all_posed: tuple | None = None  # (scene pose version, world2object (n, 4, 4), centres (n, 3))
         self._now = 0.0
 
     def tick(self, t: float) -> None:
@@ -66,7 +68,21 @@ class WorldGeometry:
             self._owner = np.array([o.owner[0] if o.owner is not None else "" for o in sc.objects], dtype=object)
             self._geometry_version = sc.geometry_version
             self._near_cache.clear()
+            self._posed.clear()
+            self._all_posed = None
         return self._all
+
+    def _posed_all(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every obstacle's world-to-object transform and bounding-sphere centre at the scene's
+        current poses, computed once per pose change (as ``Obstacles.with_poses``, whose
+        arithmetic is per obstacle: a candidate's values are the same as re-posing it alone)."""
+        version = self.scene.pose_version
+        if self._all_posed is None or self._all_posed[0] != version:
+            T = self.scene.poses
+            allobs = self._all
+            centre = np.einsum("nij,nj->ni", T[:, :3, :3], allobs.local_centre) + T[:, :3, 3]
+            self._all_posed = (version, rigid_inverse(T), centre)
+        return self._all_posed[1], self._all_posed[2]
 
     def near(self, p_in_world, agent_name: str, *, known_ids=None, exclude_ids=()) -> Obstacles:
         """Obstacles within ``NEAR_M`` of ``p_in_world`` that are not ``agent_name``'s own body nor in
@@ -92,10 +108,18 @@ class WorldGeometry:
         _, idx, cand, ids, is_body, _ = hit
         if len(idx) == 0:
             return cand
-        cand = cand.with_poses(self.scene.poses[idx])
+        posed = self._posed.get(agent_name)
+        version = self.scene.pose_version
+        if posed is None or posed[0] != version or posed[1] is not cand:  # re-posed once per pose change
+            w2o, centre = self._posed_all()
+            posed = (version, cand, replace(cand, world2object=w2o[idx], centre=centre[idx]))
+            self._posed[agent_name] = posed
+        cand = posed[2]
         keep = np.linalg.norm(cand.centre - p, axis=1) - cand.bound < NEAR_M
         if exclude_ids:
-            keep &= ~np.isin(ids, np.fromiter(exclude_ids, dtype=np.int64))
+            for oid in exclude_ids:
+                keep &= ids != oid
         if known_ids is not None:
-            keep &= is_body | np.isin(ids, np.fromiter(known_ids, dtype=np.int64))
+            known = known_ids if isinstance(known_ids, (set, frozenset)) else set(known_ids)
+            keep &= is_body | np.array([i in known for i in ids.tolist()], dtype=bool)
         return cand.subset(keep)

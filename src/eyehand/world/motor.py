@@ -49,6 +49,7 @@ class Motor:
         self.goal_foveal = False  # the goal came from a foveal look (not the peripheral box centre)
         self.half_width = 0.0  # of the current target, m (for Fitts' law)
         self._chains: dict = {}
+        self._miss: tuple | None = None  # (arm plan, side, chest frame bytes, goal bytes, miss): plan_miss's last answer
 
     # --- queries (the efference copy)
     def chain(self, side: Side):
@@ -277,7 +278,14 @@ class Motor:
         arm, side, g = self.arm, self.arm_side, self.goal_in_world
         if arm is None or side is None or g is None:
             return None
-        return float(np.linalg.norm(self.palm_in_world(arm.goal, side, frames2world) - g))
+        # asked every tick of a reach: the answer depends only on the plan, the chest frame and the goal
+        chest, goal = frames2world[self.model.segments["chest"]].tobytes(), g.tobytes()
+        last = self._miss
+        if last is not None and last[0] is arm and last[1] == side and last[2] == chest and last[3] == goal:
+            return last[4]
+        miss = float(np.linalg.norm(self.palm_in_world(arm.goal, side, frames2world) - g))
+        self._miss = (arm, side, chest, goal, miss)
+        return miss
 
     # --- the act stage
     def apply(self, t: float, q: np.ndarray) -> None:
