@@ -49,7 +49,7 @@ class Motor:
         self.goal_foveal = False  # the goal came from a foveal look (not the peripheral box centre)
         self.half_width = 0.0  # of the current target, m (for Fitts' law)
         self._chains: dict = {}
-        self._miss: tuple | None = None  # (arm plan, side, chest frame bytes, goal bytes, miss): plan_miss's last answer
+        self._miss: tuple | None = None  # plan_miss: (arm plan, side, chest bytes, goal bytes, miss)
 
     # --- queries (the efference copy)
     def chain(self, side: Side):
