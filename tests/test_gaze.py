@@ -274,6 +274,29 @@ def test_idle_passes_q_through(body, rng):
     np.testing.assert_allclose(g.gaze_direction, V[:3, 1], atol=1e-12)
 
 
+def test_line_of_sight_matches_full_body_fk_mid_shift(body):
+    """The controller's own chain walk (a jitted kernel) against the body's forward kinematics:
+    over seeded random postures, placements and targets, at ticks before, during and after each
+    shift, its line of sight and eye position are those of ``eye2world`` of the posture it wrote."""
+    rng = np.random.default_rng(11)
+    checked = 0
+    for trial in range(12):
+        q = rng.uniform(0.5 * body.lower, 0.5 * body.upper)
+        for a, b in (("eye_yaw_l", "eye_yaw_r"), ("eye_pitch_l", "eye_pitch_r")):
+            q[body.index(a)] = q[body.index(b)]
+        root = heading2world((*rng.uniform(-3.0, 3.0, 2), 0.0), float(rng.uniform(-math.pi, math.pi)))
+        g = GazeController(body)
+        g.update(0.0, q, root)
+        g.request(look_at_point(root[:3, 3] + rng.uniform(-1.0, 1.0, 3) + (0.0, 0.0, 1.2)), 0.0)
+        for t in (0.1, 0.25, 0.3, 0.4, 0.6, 1.2):
+            out = g.update(t, q, root)
+            V = eye2world(body, forward_kinematics(body, out, root))
+            np.testing.assert_allclose(g.gaze_direction, V[:3, 1], atol=1e-12)
+            np.testing.assert_allclose(g.gaze_origin, V[:3, 3], atol=1e-12)
+            checked += 1
+    assert checked == 72
+
+
 @pytest.mark.parametrize(
     "call, name",
     [

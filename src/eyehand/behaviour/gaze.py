@@ -371,8 +371,12 @@ class GazeController:
             raise ValueError("the body model's head chain must contain spine_yaw and neck_yaw")
         self._chain = tuple(chain)
         self._trunk_pos = chain.index(self._i_spine_yaw)  # the trunk is the parent frame of spine_yaw
-        self._origins = [tuple(float(v) for v in model.joint_origin[j]) for j in chain]
-        self._axes = [tuple(float(v) for v in model.joint_axis[j]) for j in chain]
+        self._chain_arr = np.array(chain, dtype=np.int64)
+        self._origins_arr = np.ascontiguousarray(model.joint_origin[chain], dtype=np.float64)
+        self._axes_arr = np.ascontiguousarray(model.joint_axis[chain], dtype=np.float64)
+        from .gaze_kernel import head_pose_kernel  # numba: imported with the first controller, not the package
+
+        self._kernel = head_pose_kernel
         self._axis_spine_yaw = model.joint_axis[self._i_spine_yaw].copy()
         eye_r, eye_l = self._i_eye_yaw
         for j in (eye_r, eye_l):
@@ -480,49 +484,15 @@ class GazeController:
         """Trunk and head rotations and the cyclopean eye position in the world.
 
         ``head`` is (spine_yaw, neck_yaw, neck_pitch); the other chain joints come from ``q``.
-        Plain float arithmetic: six 3x3 products in numpy cost more than the whole update.
+        One jitted walk of the chain (:mod:`eyehand.behaviour.gaze_kernel`): it runs every tick.
         """
-        R = root2world[:3, :3].ravel().tolist()
-        px, py, pz = root2world[0, 3], root2world[1, 3], root2world[2, 3]
-        R_trunk = R
-        for k, j in enumerate(self._chain):
-            if k == self._trunk_pos:
-                R_trunk = R
-            if j == self._i_spine_yaw:
-                a = head[0]
-            elif j == self._i_neck_yaw:
-                a = head[1]
-            elif j == self._i_neck_pitch:
-                a = head[2]
-            else:
-                a = q[j]
-            ox, oy, oz = self._origins[k]
-            r0, r1, r2, r3, r4, r5, r6, r7, r8 = R
-            px += r0 * ox + r1 * oy + r2 * oz
-            py += r3 * ox + r4 * oy + r5 * oz
-            pz += r6 * ox + r7 * oy + r8 * oz
-            ax, ay, az = self._axes[k]
-            c = math.cos(a)
-            s = math.sin(a)
-            t = 1.0 - c
-            # Rodrigues unrolled on Python floats (this runs every tick), as compose_revolute
-            m0, m1, m2 = c + ax * ax * t, ax * ay * t - az * s, ax * az * t + ay * s
-            m3, m4, m5 = ay * ax * t + az * s, c + ay * ay * t, ay * az * t - ax * s
-            m6, m7, m8 = az * ax * t - ay * s, az * ay * t + ax * s, c + az * az * t
-            R = [
-                r0 * m0 + r1 * m3 + r2 * m6,
-                r0 * m1 + r1 * m4 + r2 * m7,
-                r0 * m2 + r1 * m5 + r2 * m8,
-                r3 * m0 + r4 * m3 + r5 * m6,
-                r3 * m1 + r4 * m4 + r5 * m7,
-                r3 * m2 + r4 * m5 + r5 * m8,
-                r6 * m0 + r7 * m3 + r8 * m6,
-                r6 * m1 + r7 * m4 + r8 * m7,
-                r6 * m2 + r7 * m5 + r8 * m8,
-            ]
-        R_trunk = np.array(R_trunk).reshape(3, 3)
-        R_head = np.array(R).reshape(3, 3)
-        return R_trunk, R_head, R_head @ self._p_eye_in_head + np.array((px, py, pz))
+        R_trunk, R_head, p = np.empty(9), np.empty(9), np.empty(3)
+        self._kernel(
+            root2world, q, head, self._chain_arr, self._origins_arr, self._axes_arr, self._trunk_pos,
+            self._i_spine_yaw, self._i_neck_yaw, self._i_neck_pitch, R_trunk, R_head, p,
+        )  # fmt: skip
+        R_head = R_head.reshape(3, 3)
+        return R_trunk.reshape(3, 3), R_head, R_head @ self._p_eye_in_head + p
 
     def _eyes_for(self, g_in_world, R_head):
         """Eye yaw and pitch (clamped) that point the line of sight along ``g_in_world``."""

@@ -13,7 +13,7 @@ tick, when an agent first asks. An agent asks for the obstacles near it:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -52,7 +52,6 @@ class WorldGeometry:
         self._all = Obstacles.empty()
         self._owner = np.zeros(0, dtype=object)  # agent name per obstacle, "" for objects
         self._near_cache: dict[str, tuple] = {}  # agent -> (place, slots, shapes, ids, body?, built at)
-        self._posed: dict[str, tuple] = {}  # agent -> (scene pose version, candidate set, it re-posed)
         self._all_posed: tuple | None = None  # (scene pose version, world2object (n, 4, 4), centres (n, 3))
         self._now = 0.0
 
@@ -68,7 +67,6 @@ class WorldGeometry:
             self._owner = np.array([o.owner[0] if o.owner is not None else "" for o in sc.objects], dtype=object)
             self._geometry_version = sc.geometry_version
             self._near_cache.clear()
-            self._posed.clear()
             self._all_posed = None
         return self._all
 
@@ -97,10 +95,9 @@ class WorldGeometry:
         if len(allobs) == 0:
             return allobs
         p = np.asarray(p_in_world, dtype=float)
+        w2o, centre = self._posed_all()
         hit = self._near_cache.get(agent_name)
         if hit is None or np.linalg.norm(hit[0] - p) > NEAR_SLACK_M or self._now - hit[5] > NEAR_REFRESH_S:
-            poses = self.scene.poses
-            centre = np.einsum("nij,nj->ni", poses[:, :3, :3], allobs.local_centre) + poses[:, :3, 3]
             d = np.linalg.norm(centre - p, axis=1) - allobs.bound
             idx = np.flatnonzero((d < NEAR_M + NEAR_SLACK_M + MOVING_SLACK_M) & (self._owner != agent_name))
             hit = (p.copy(), idx, allobs.subset(idx), allobs.ids[idx], self._owner[idx] != "", self._now)
@@ -108,18 +105,26 @@ class WorldGeometry:
         _, idx, cand, ids, is_body, _ = hit
         if len(idx) == 0:
             return cand
-        posed = self._posed.get(agent_name)
-        version = self.scene.pose_version
-        if posed is None or posed[0] != version or posed[1] is not cand:  # re-posed once per pose change
-            w2o, centre = self._posed_all()
-            posed = (version, cand, replace(cand, world2object=w2o[idx], centre=centre[idx]))
-            self._posed[agent_name] = posed
-        cand = posed[2]
-        keep = np.linalg.norm(cand.centre - p, axis=1) - cand.bound < NEAR_M
+        c = centre[idx]
+        keep = np.linalg.norm(c - p, axis=1) - cand.bound < NEAR_M
         if exclude_ids:
             for oid in exclude_ids:
                 keep &= ids != oid
         if known_ids is not None:
             known = known_ids if isinstance(known_ids, (set, frozenset)) else set(known_ids)
             keep &= is_body | np.array([i in known for i in ids.tolist()], dtype=bool)
-        return cand.subset(keep)
+        k = np.flatnonzero(keep)
+        return Obstacles(  # the kept candidates at the current poses, in one construction
+            ids=ids[k],
+            kind=cand.kind[k],
+            world2object=w2o[idx[k]],
+            params=cand.params[k],
+            centre=c[k],
+            bound=cand.bound[k],
+            tri_start=cand.tri_start[k],
+            tri_count=cand.tri_count[k],
+            triangles=cand.triangles,
+            tri_sphere=cand.tri_sphere,
+            local_centre=cand.local_centre[k],
+            pseudo=cand.pseudo,
+        )
