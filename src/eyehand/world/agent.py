@@ -795,15 +795,19 @@ class Agent:
         """The latest fresh percept shows ``object_id`` within ``HELD_NEAR_M`` of a hand segment of
         another body (both as this agent's eye sees them: box centres from its own percept)."""
         st = self.state
-        obs = fresh_observation(st.percept, self._fresh_after(), object_id)
-        if obs is None:
+        percept = st.percept
+        if percept is None or percept.time < self._fresh_after():
             return False
         # the answer depends only on the look, the object and the bodies' hands: asked every tick
         # of a reach, it is worked out once per look
-        key = (st.percept, int(object_id), self.world.scene.geometry_version)
+        key = (percept, int(object_id), self.world.scene.geometry_version)
         cached = self._other_hand_answer
         if cached is not None and cached[0][0] is key[0] and cached[0][1:] == key[1:]:
             return cached[1]
+        obs = percept.observations.get(object_id)
+        if obs is None:
+            self._other_hand_answer = (key, False)
+            return False
         hands = self.world.hand_segment_ids() - set(self.hand_ids)
         table = st.percept.observations
         mask = np.fromiter((int(i) in hands for i in table.ids.tolist()), dtype=bool, count=len(table.ids))
