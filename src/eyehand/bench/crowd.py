@@ -9,7 +9,11 @@ the goal), the largest measured crowd that holds real time, and the resident mem
 
 :func:`hearing_cost` (``python -m eyehand.bench.crowd hearing``): the crowd at 100 agents with a
 sound every second against the same crowd without, alternating; the hearing stage's own cost per
-agent-tick and both totals (docs/hearing.md#hearing-cost)."""
+agent-tick and both totals (docs/hearing.md#hearing-cost).
+
+:func:`human_motor_cost` (``python -m eyehand.bench.crowd human-motor``): the crowd at 100 agents
+with the human eye-hand coordination (gaze before hand, saccadic suppression, foveal inspection
+only where the eyes point, motor noise) on against off, alternating (docs/benchmarks.md)."""
 
 from __future__ import annotations
 
@@ -33,10 +37,14 @@ def _one(
     sound_every_s: float | None = None,
     sound_db: float = SOUND_DB,
     threads: int | None = None,
+    params: dict | None = None,
 ) -> dict:
     """One crowd run; with ``sound_every_s`` an impact sound (``sound_db`` at 1 m, no source: it
     enters no memory, but a loud one turns heads) at a seeded place among the agents, that often.
-    ``threads`` is the world's render threads (None: the world's default)."""
+    ``threads`` is the world's render threads (None: the world's default); ``params``: behaviour
+    parameters (:class:`eyehand.behaviour.BehaviourParams` fields) given to every agent."""
+    from dataclasses import replace
+
     from ..scenarios import build_world, load
 
     data = load("bar-crowd", agents=n_agents, seed=seed)
@@ -44,6 +52,9 @@ def _one(
     rss0 = _rss_mb()
     t0 = time.perf_counter()
     w = build_world(data, record=False, score_events=False, threads=threads)  # the simulation, not its evaluation
+    if params:
+        for a in w.agents.values():
+            a.params = a.state.motor.params = replace(a.params, **params)
     setup = time.perf_counter() - t0
     w.run(warmup)  # compile/caches, first looks
     for k in w.stage_seconds:
@@ -179,6 +190,55 @@ def hearing_cost(
     }
 
 
+# The human eye-hand coordination of docs/behaviour.md switched off: the hand starts with the gaze,
+# percepts enter memory mid-saccade, the grasp point is inspected wherever the eyes point (the
+# widest fovea allowed), and the motor command is noiseless.
+HUMAN_MOTOR_OFF = {"hand_delay": 0.0, "saccadic_suppression": False, "fovea_deg": 90.0, "motor_noise": 0.0}
+
+
+def human_motor_cost(n_agents: int = 100, seconds: float = 3.0, repeats: int = 3, seed: int = 0) -> dict:
+    """The crowd with the human eye-hand coordination on (the defaults) against off
+    (``HUMAN_MOTOR_OFF``), alternating, ``repeats`` runs each: medians of the total and per stage
+    (µs per agent-tick), and the ratio on / off."""
+    runs: dict[str, list] = {"off": [], "on": []}
+    _one(n_agents, 0.5, seed)  # kernels loaded before the first timed run
+    for _ in range(repeats):
+        runs["off"].append(_one(n_agents, seconds, seed, params=HUMAN_MOTOR_OFF))
+        runs["on"].append(_one(n_agents, seconds, seed))
+    total = {k: float(np.median([r["us_per_agent_tick_total"] for r in v])) for k, v in runs.items()}
+    tick = {k: float(np.median([r["tick_ms_median"] for r in v])) for k, v in runs.items()}
+    return {
+        "benchmark": "crowd_human_motor",
+        "agents": n_agents,
+        "simulated_s_per_run": seconds,
+        "repeats": repeats,
+        "off": HUMAN_MOTOR_OFF,
+        "total_us_per_agent_tick": total,
+        "tick_ms_median": tick,
+        "total_ratio_on_over_off": total["on"] / total["off"],
+        "tick_ratio_on_over_off": tick["on"] / tick["off"],
+        "stages_us_per_agent_tick": {
+            k: {s: float(np.median([r["us_per_agent_tick"][s] for r in v])) for s in v[0]["us_per_agent_tick"]}
+            for k, v in runs.items()
+        },
+        "reached": {k: [r["reached"] for r in v] for k, v in runs.items()},
+    }
+
+
+def print_human_motor(r: dict) -> None:
+    print(
+        f"bar-crowd, {r['agents']} agents, human eye-hand coordination on (defaults) and off ({r['off']}), "
+        f"medians of {r['repeats']} alternating runs of {r['simulated_s_per_run']:g} s"
+    )
+    t, k = r["total_us_per_agent_tick"], r["tick_ms_median"]
+    print(
+        f"total: {t['on']:.1f} us/agent-tick on, {t['off']:.1f} off ({100 * (r['total_ratio_on_over_off'] - 1):+.1f}%); "
+        f"median tick {k['on']:.2f} ms on, {k['off']:.2f} off ({100 * (r['tick_ratio_on_over_off'] - 1):+.1f}%)"
+    )
+    for name, v in r["stages_us_per_agent_tick"].items():
+        print(f"  {name:>4}: " + ", ".join(f"{s} {x:.1f}" for s, x in v.items()))
+
+
 SIZES = (10, 100, 300, 1000, 3000)
 
 
@@ -252,7 +312,9 @@ def print_hearing(result: dict) -> None:
 if __name__ == "__main__":  # python -m eyehand.bench.crowd [hearing]
     import sys
 
-    if sys.argv[1:2] == ["hearing"]:  # then optionally the levels, dB at 1 m (default 70 and 40)
+    if sys.argv[1:2] == ["human-motor"]:
+        print_human_motor(human_motor_cost())
+    elif sys.argv[1:2] == ["hearing"]:  # then optionally the levels, dB at 1 m (default 70 and 40)
         for level in [float(v) for v in sys.argv[2:]] or [SOUND_DB, 40.0]:
             print_hearing(hearing_cost(sound_db=level))
     else:

@@ -220,8 +220,13 @@ class Obstacles:
             else:
                 raise ValueError(f"exclude_owners entries must be an agent name or an (agent, segment) pair, got {o!r}")
         poses = scene.poses
+        if want is not None:  # only the wanted slots (a few objects of a large scene), in slot order
+            order = scene.ids
+            items = [(int(s), scene.get(int(order[s]))) for s in np.flatnonzero(scene.slot_mask(want))]
+        else:
+            items = list(enumerate(scene.objects))
         sel_ids, kinds, Ts, params, meshes = [], [], [], [], []
-        for slot, obj in enumerate(scene.objects):
+        for slot, obj in items:
             oid = obj.object_id
             if (want is not None and oid not in want) or oid in drop:
                 continue

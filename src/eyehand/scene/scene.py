@@ -104,18 +104,21 @@ class Scene:
         self._slot: dict[int, int] = {}
         self._pose_buf = np.zeros((16, 4, 4))  # capacity doubles: adding n objects is O(n)
         self._poses = self._pose_buf[:0]
-        self._slot_lut = np.full(1, -1, dtype=np.int64)  # id -> slot for batch updates
+        self._slot_lut: np.ndarray | None = None  # id -> slot for batch updates (built when asked)
+        self._max_id = 0  # the largest id in use (the next free id is one more)
         self._packed: dict | None = None
         self.geometry_version = 0
         """Incremented on every add or remove (renderers cache packed geometry on it)."""
         self.pose_version = 0
         """Incremented on every pose change, add or remove (the spatial index is cached on it)."""
+        self.removal_count = 0
+        """Incremented on every remove: while it stays, the slots only grew (objects appended)."""
         self._index: dict | None = None
         self._index_lock = threading.Lock()  # render threads may ask for the index at once
 
     # ---------------------------------------------------------------- adding and removing
     def _next_id(self) -> int:
-        nxt = (max(self._objects) + 1) if self._objects else 1
+        nxt = self._max_id + 1
         if nxt > MAX_ID:
             raise ValueError(
                 f"no free object id: the next id {nxt} exceeds the codec's MAX_ID "
@@ -143,6 +146,7 @@ class Scene:
             owner = tuple(owner)
         obj = SceneObject(oid, nm, shape, params, tess, owner, self, rgb)
         self._objects[oid] = obj
+        self._max_id = max(self._max_id, oid)
         self._names[nm] = oid
         self._slot[oid] = len(self._order)
         self._order.append(oid)
@@ -219,6 +223,9 @@ class Scene:
         """Remove an object (it disappears from every later rendering)."""
         oid = self._check_id(object_id)
         obj = self._objects.pop(oid)
+        self.removal_count += 1
+        if oid == self._max_id:
+            self._max_id = max(self._objects) if self._objects else 0
         del self._names[obj.name]
         slot = self._slot.pop(oid)
         self._order.pop(slot)
@@ -232,11 +239,16 @@ class Scene:
         self._packed = None
         self.geometry_version += 1
         self.pose_version += 1
-        top = max(self._objects) if self._objects else 0
-        lut = np.full(top + 1, -1, dtype=np.int64)
-        if self._order:
-            lut[np.asarray(self._order)] = np.arange(len(self._order))
-        self._slot_lut = lut
+        self._slot_lut = None  # rebuilt by the next batch update (adding n objects stays O(n))
+
+    def _lut(self) -> np.ndarray:
+        lut = self._slot_lut
+        if lut is None:
+            lut = np.full(self._max_id + 1, -1, dtype=np.int64)
+            if self._order:
+                lut[np.asarray(self._order)] = np.arange(len(self._order))
+            self._slot_lut = lut
+        return lut
 
     # ---------------------------------------------------------------- poses
     def _check_id(self, object_id) -> int:
@@ -272,8 +284,9 @@ class Scene:
         bad = ~rigid_transform_mask(T)
         if np.any(bad):
             raise ValueError(f"object2world must be rigid transforms; bad for ids {idx[bad][:5].tolist()}")
-        ok = (idx > 0) & (idx < len(self._slot_lut))
-        slots = np.where(ok, self._slot_lut[np.where(ok, idx, 0)], -1)
+        lut = self._lut()
+        ok = (idx > 0) & (idx < len(lut))
+        slots = np.where(ok, lut[np.where(ok, idx, 0)], -1)
         if np.any(slots < 0):
             raise ValueError(f"ids not in the scene: {idx[slots < 0][:5].tolist()}")
         self._poses[slots] = T

@@ -1084,9 +1084,7 @@ class Agent:
             if c_lo.min() < -CONTACT_TOLERANCE_M:  # already in (the trunk carried it there): give way
                 q_out = self._push_out(side, sh2w, q_lo, obs)
                 motor.stop_arm(lo, side, q_out)
-                st.q[chain.joint_indices] = q_out
-                forward_kinematics(self.model, st.q, st.root2world, out=st.frames2world)
-                st.eye2world = eye2world(self.model, st.frames2world)
+                self._set_arm_posture(side, q_out)
                 continue
             for _ in range(8):
                 if hi - lo < 1e-4:
@@ -1098,7 +1096,6 @@ class Agent:
                 else:
                     lo, q_lo = mid, qm
             motor.stop_arm(lo, side, q_lo)
-            st.q[chain.joint_indices] = q_lo
             P0, P1, R = arm_capsules(self.model, side, sh2w, q7)
             D = capsule_distances(
                 P0.reshape(-1, 3), P1.reshape(-1, 3), R, obs
@@ -1116,8 +1113,14 @@ class Agent:
                 self.world.notify_event(self.name, ev, self.world.name_of(oid))
                 if ARM_SEGMENTS[int(k)] == "hand":
                     self.touch(float(lo), oid, seg, "guard")
-            forward_kinematics(self.model, st.q, st.root2world, out=st.frames2world)
-            st.eye2world = eye2world(self.model, st.frames2world)
+            self._set_arm_posture(side, q_lo)
+
+    def _set_arm_posture(self, side: Side, q7: np.ndarray) -> None:
+        """Put arm ``side`` at ``q7`` now (the guard stopped or pushed it): posture, frames and eye."""
+        st = self.state
+        st.q[self.state.motor.chain(side).joint_indices] = q7
+        forward_kinematics(self.model, st.q, st.root2world, out=st.frames2world)
+        st.eye2world = eye2world(self.model, st.frames2world)
 
     def _carried_arm_clear(self, side: Side, t: float) -> None:
         """An arm that is not moving of its own but is carried into something by the trunk gives
@@ -1134,9 +1137,7 @@ class Agent:
             return
         q_out = self._push_out(side, sh2w, q7, obs)
         motor.hold_arm(t, side, q_out, CARRIED_HOLD_S)
-        st.q[chain.joint_indices] = q_out
-        forward_kinematics(self.model, st.q, st.root2world, out=st.frames2world)
-        st.eye2world = eye2world(self.model, st.frames2world)
+        self._set_arm_posture(side, q_out)
 
     def _push_out(self, side: Side, sh2w: np.ndarray, q7: np.ndarray, obs) -> np.ndarray:
         """The arm posture nearest ``q7`` whose capsules are out of the obstacles: a few least-norm

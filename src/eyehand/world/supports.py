@@ -7,6 +7,8 @@ rest (:func:`eyehand.body.seated_posture`). Found once, when the agent is added.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from ..body import BodyModel, capsules_in_world, forward_kinematics, seated_posture
@@ -20,14 +22,35 @@ REST_ROTATIONS_RAD = tuple(np.radians([20.0, 30.0, 10.0, 40.0, 0.0, 50.0, 60.0])
 ARM_SEGMENTS = {s: (f"upper_arm_{s}", f"forearm_{s}", f"hand_{s}") for s in ("r", "l")}
 
 
-def _boxes(scene) -> list:
-    """(lo, hi, name, centre) world bounding boxes of the static objects (not body segments)."""
-    out = []
-    for obj in scene.objects:
-        if obj.owner is None:
+_BOX_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # scene -> (ids, static, poses, boxes, removals)
+
+
+def _boxes(scene) -> tuple[list, np.ndarray]:
+    """(lo, hi, name, centre) world bounding boxes of the static objects (not body segments), and
+    their centres' (x, y) as one (n, 2) array.
+
+    Kept per scene while its static objects and their poses stay the same: a crowd seats one
+    agent after another, and each adds only body segments (without the cache, seating n agents
+    among n tables costs n^2 vertex transforms)."""
+    ids = scene.ids
+    hit = _BOX_CACHE.get(scene)
+    if hit is not None and hit[4] == scene.removal_count:
+        # objects were only added since (a crowd seating its agents): look at the new slots alone
+        static = hit[1] + [(s, o) for s in range(len(hit[0]), len(ids)) if (o := scene.get(int(ids[s]))).owner is None]
+    else:
+        static = [(slot, obj) for slot, obj in enumerate(scene.objects) if obj.owner is None]
+    slots = np.array([slot for slot, _ in static], dtype=np.int64)
+    poses = scene.poses[slots].tobytes()
+    if hit is not None and hit[2] == poses and len(hit[1]) == len(static):
+        boxes = hit[3]  # the same static objects at the same poses
+    else:
+        out = []
+        for _, obj in static:
             V = scene.world_vertices(obj.object_id)
             out.append((V.min(axis=0), V.max(axis=0), obj.name, V.mean(axis=0)))
-    return out
+        boxes = (out, np.array([b[3][:2] for b in out]).reshape(-1, 2))
+    _BOX_CACHE[scene] = (ids, static, poses, boxes, scene.removal_count)
+    return boxes
 
 
 def _top_under(boxes, points_xy: np.ndarray, z_lo: float, z_hi: float):
@@ -45,7 +68,9 @@ def fit_seated(scene, model: BodyModel, xy, heading: float):
     """``(q, root2world, seat_name, table_name)`` of a body seated at ``xy`` facing ``heading``
     (rad), fitted to the seat and table the scene has there (names None where none is found)."""
     d = model.dims
-    boxes = [b for b in _boxes(scene) if np.linalg.norm(b[3][:2] - np.asarray(xy, dtype=float)) < NEAR_OBJECTS_M + 1.0]
+    all_boxes, centres_xy = _boxes(scene)
+    near = np.linalg.norm(centres_xy - np.asarray(xy, dtype=float)[:2], axis=1) < NEAR_OBJECTS_M + 1.0
+    boxes = [all_boxes[i] for i in np.flatnonzero(near)]
     body2world = heading2world((xy[0], xy[1], 0.0), heading)
     pelvis_xy = apply(body2world, np.zeros(3))[None, :2]
     seat = _top_under(boxes, pelvis_xy, 0.15 * model.height, d["hip_height"] - 0.01)

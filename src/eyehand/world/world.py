@@ -359,6 +359,13 @@ class World:
             raise ValueError(f"object {name!r}: bad parameters {sorted(size)}: {exc}") from None
         raise ValueError(f"unknown shape {shape!r} for object {name!r}; known: box, sphere, cylinder, capsule, mesh")
 
+    def _object_named_in_scene(self, name: str) -> bool:
+        try:
+            self.scene.by_name(name)  # the scene's name table: no scan of every object per agent added
+        except ValueError:
+            return False
+        return True
+
     def add_agent(
         self, name: str, *, memory: str | MemoryModel = "layered", attention: str = "passive", **kwargs
     ) -> Agent:
@@ -371,7 +378,7 @@ class World:
         check_name("agent", name)
         if name in self._agents:
             raise ValueError(f"an agent named {name!r} already exists")
-        if name in self._removed or any(o.name == name for o in self.scene.objects):
+        if name in self._removed or self._object_named_in_scene(name):
             raise ValueError(f"agent name {name!r} is an object's name: a look target {name!r} would be ambiguous")
         if kwargs.get("position") is not None:
             check_world_point("position", kwargs["position"], (2,))
