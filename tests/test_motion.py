@@ -274,3 +274,37 @@ def test_straight_line_stays_on_the_segment_with_the_minimum_jerk_speed(rng):
     assert np.abs(off).max() < 1e-12
     speed = np.linalg.norm(V, axis=1)
     assert speed[275] == pytest.approx(1.875 * np.linalg.norm(b - a) / T, abs=1e-9)
+
+
+def test_per_tick_position_is_numpys_horner_bit_for_bit():
+    """``position_at`` (numba loops) against the quintic in numpy, Horner's scheme as the kernels
+    document it, exactly; and against ``position`` (the validated, vectorised path) to roundoff;
+    over seeded random plain, skewed and via movements of 1-8 joints."""
+    from eyehand.motion.profiles import quintic_coefficients
+    from eyehand.motion.via import ViaTrajectory, bump_at
+
+    rng = np.random.default_rng(3)
+    compared = 0
+    for i in range(400):
+        n = int(rng.integers(1, 9))
+        skew = float(rng.uniform(0.0, 0.3)) if i % 2 else 0.0
+        plain = Trajectory(rng.normal(size=n), rng.normal(size=n), float(rng.uniform(0.2, 2.0)), t0=0.1,
+                           velocity=rng.normal(size=n), acceleration=rng.normal(size=n), skew=skew)  # fmt: skip
+        via = ViaTrajectory(rng.normal(size=n), rng.normal(size=n), float(rng.uniform(0.2, 2.0)), t0=0.1,
+                            velocity=rng.normal(size=n), via=0.3 * rng.normal(size=n))  # fmt: skip
+        for t in rng.uniform(0.0, 2.5, 4):
+            for traj in (plain, via):
+                tau = (float(t) - traj.t0) / traj.duration
+                got = traj.position_at(float(t))
+                np.testing.assert_allclose(got, traj.position(float(t)), rtol=0, atol=1e-12)
+                if not 0.0 < tau < 1.0:
+                    continue
+                if traj is plain and skew:
+                    tau = tau + skew * tau * tau * tau * (1.0 - tau) ** 2
+                b = quintic_coefficients(traj.start, traj.velocity0, traj.acceleration0, traj.goal, traj.duration)
+                want = ((((b[5] * tau + b[4]) * tau + b[3]) * tau + b[2]) * tau + b[1]) * tau + b[0]
+                if traj is via:
+                    want = want + bump_at(tau) * traj.via
+                assert np.array_equal(got, want)
+                compared += 1
+    assert compared > 1200  # the rest fall before the start or after the end

@@ -1,6 +1,8 @@
 """Motion over time: minimum-jerk trajectories, re-targeting, Fitts' law durations (docs/motion.md).
 
-Pure numpy; the hand-path helper imports the body's numba kinematics only when called.
+Numpy at import; the per-tick evaluation (``position_at``) loads its numba loops
+(:mod:`eyehand.motion.kernels`) on first use, and the hand-path helper imports the body's numba
+kinematics only when called.
 """
 
 from .fitts import FITTS_A, FITTS_B, fitts_duration

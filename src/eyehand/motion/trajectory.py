@@ -7,6 +7,19 @@ import numpy as np
 from ..validate import check_finite_array, check_positive
 from .profiles import check_skew, evaluate_quintic, quintic_coefficients
 
+_PER_TICK = None
+
+
+def per_tick_kernels():
+    """:mod:`eyehand.motion.kernels` (numba), imported on the first per-tick evaluation so that
+    importing the motion package stays numpy only."""
+    global _PER_TICK
+    if _PER_TICK is None:
+        from . import kernels
+
+        _PER_TICK = kernels
+    return _PER_TICK
+
 
 class Trajectory:
     """Minimum-jerk movement from a state (position, velocity, acceleration) to rest at a goal.
@@ -40,7 +53,7 @@ class Trajectory:
     posture (``BodyModel.clamp``) where limits matter.
     """
 
-    __slots__ = ("_b", "_start", "_goal", "_v0", "_a0", "_T", "_t0", "_skew")
+    __slots__ = ("_b", "_b2", "_start", "_goal", "_v0", "_a0", "_T", "_t0", "_skew")
 
     def __init__(self, start, goal, duration, *, t0=0.0, velocity=None, acceleration=None, skew=0.0):
         start = check_finite_array("start", start)
@@ -60,6 +73,7 @@ class Trajectory:
         for arr in (self._start, self._goal, self._v0, self._a0):
             arr.setflags(write=False)
         self._b = quintic_coefficients(start, v0, a0, goal, self._T)
+        self._b2 = np.ascontiguousarray(self._b.reshape(6, -1))  # (6, n) for the per-tick kernel
 
     # --- description -----------------------------------------------------------------------------
     @property
@@ -145,8 +159,9 @@ class Trajectory:
             return self._start.copy()
         if self._skew != 0.0:
             tau = tau + self._skew * tau * tau * tau * (1.0 - tau) ** 2
-        b = self._b
-        return ((((b[5] * tau + b[4]) * tau + b[3]) * tau + b[2]) * tau + b[1]) * tau + b[0]
+        out = np.empty(self._b2.shape[1])
+        per_tick_kernels().quintic_at(self._b2, tau, out)  # numpy's Horner expression, element by element
+        return out.reshape(self._start.shape)
 
     # --- changing the goal -----------------------------------------------------------------------
     def retarget(self, t_now, new_goal, new_duration, *, skew=None) -> Trajectory:

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..validate import check_finite_array, check_positive
 from .profiles import evaluate_quintic, quintic_coefficients
-from .trajectory import Trajectory
+from .trajectory import Trajectory, per_tick_kernels
 
 BUMP_MAX_SPEED = 3.4664
 """An upper bound on max |d bump / d tau| over [0, 1] (3.46632, at u = 0.5785, i.e. tau = 0.289 and 0.711)."""
@@ -82,7 +82,7 @@ class ViaTrajectory:
         movement's plus ``via``. Default zero (then the movement equals the ``Trajectory``).
     """
 
-    __slots__ = ("_b", "_start", "_goal", "_v0", "_a0", "_T", "_t0", "_via")
+    __slots__ = ("_b", "_b2", "_start", "_goal", "_v0", "_a0", "_T", "_t0", "_via", "_via2")
 
     def __init__(self, start, goal, duration, *, t0=0.0, velocity=None, acceleration=None, via=None):
         start = check_finite_array("start", start)
@@ -100,6 +100,8 @@ class ViaTrajectory:
         for arr in (self._start, self._goal, self._v0, self._a0, self._via):
             arr.setflags(write=False)
         self._b = quintic_coefficients(start, v0, a0, goal, self._T)
+        self._b2 = np.ascontiguousarray(self._b.reshape(6, -1))  # (6, n) for the per-tick kernel
+        self._via2 = np.ascontiguousarray(self._via.reshape(-1))
 
     # --- description -----------------------------------------------------------------------------
     @property
@@ -202,9 +204,9 @@ class ViaTrajectory:
             return self._goal.copy()
         if tau <= 0.0:
             return self._start.copy()
-        b = self._b
-        q = ((((b[5] * tau + b[4]) * tau + b[3]) * tau + b[2]) * tau + b[1]) * tau + b[0]
-        return q + bump_at(tau) * self._via
+        out = np.empty(self._b2.shape[1])
+        per_tick_kernels().quintic_via_at(self._b2, tau, bump_at(tau), self._via2, out)  # as numpy, per element
+        return out.reshape(self._start.shape)
 
     # --- changing the goal -----------------------------------------------------------------------
     def retarget(self, t_now, new_goal, new_duration, *, via=None, skew=None):
