@@ -124,17 +124,13 @@ def check_entry(entry: dict, where: str = "event") -> dict:
     if do in ("sound", "say"):
         if do == "sound" and ("source" in entry) == ("position" in entry):
             raise ValueError(f"{where}: sound needs exactly one of 'source' or 'position'")
-        lv = entry.get("level_db", 0.0)
-        if not _is_finite(lv) or not -20.0 <= lv <= 160.0:
-            raise ValueError(f"{where}: level_db = {lv!r} must be a level within -20..160 dB SPL at 1 m")
+        _check_level(where, entry.get("level_db", 0.0))
         if entry.get("kind", "other") not in SOUND_KINDS:
             raise ValueError(f"{where}: kind = {entry.get('kind')!r} must be one of {', '.join(SOUND_KINDS)}")
     if do == "vision" and entry["state"] not in ("on", "off"):
         raise ValueError(f"{where}: state = {entry['state']!r} must be 'on' or 'off'")
     if do == "fall":
-        lv = entry.get("level_db", 75.0)
-        if not _is_finite(lv) or not -20.0 <= lv <= 160.0:
-            raise ValueError(f"{where}: level_db = {lv!r} must be a level within -20..160 dB SPL at 1 m")
+        _check_level(where, entry.get("level_db", 75.0))
     if do == "put_down":
         pl = entry["place"]
         if not (_is_name(pl) or (isinstance(pl, (list, tuple)) and len(pl) == 3 and all(map(_is_finite, pl)))):
@@ -160,6 +156,12 @@ _PLACES = {"to", "position"}  # world coordinates (move, walk, add): within WORL
 
 def _is_name(v) -> bool:
     return isinstance(v, str) and bool(v)
+
+
+def _check_level(where: str, level) -> None:
+    """A sound level of a script entry: finite, within -20..160 dB SPL at 1 m."""
+    if not _is_finite(level) or not -20.0 <= level <= 160.0:
+        raise ValueError(f"{where}: level_db = {level!r} must be a level within -20..160 dB SPL at 1 m")
 
 
 def _is_finite(v) -> bool:
