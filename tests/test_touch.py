@@ -40,7 +40,8 @@ def test_grasp_is_felt_and_memory_takes_the_felt_place():
     assert touch_events and all(str(ev.kind) == "touch" for ev in touch_events)
     # the felt place is the glass's place then, within a few sigma
     g = grasps[0]
-    assert g.felt_at is not None
+    assert g.felt_at is not None  # the glass had not moved yet when the fingers closed on it
+    assert np.linalg.norm(np.asarray(g.felt_at) - (0.2, 0.5, 0.78)) < 5.0 * np.sqrt(3.0) * TOUCH_SIGMA_M
     kinds = [k for t, k, n in alice.events if n == "glass" and abs(t - g.time) < 1e-9]
     assert "touched" in kinds
     out = alice.summary()["touches"]
