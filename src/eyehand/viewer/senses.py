@@ -203,20 +203,21 @@ class SenseMarks:
         """Forget the marks that ended before ``t`` (a live session keeps only what it may show)."""
         keep = [s for s in self.sounds if s.end > t]
         for s in self.sounds:
-            if s.end <= t and s.index in self.rings:
-                self.rings.pop(s.index).remove()
+            if s.end <= t:
+                _drop(self.rings, s.index)
         self.sounds = keep
         kept = [(h, n) for h, n in zip(self.heard, self._heard_no) if h.time + HEARD_SHOW_S > t]
         for n in set(self._heard_no) - {n for _, n in kept}:
-            self.balls.pop(n, None)  # a child of the line: removed with it
-            if n in self.lines:
-                self.lines.pop(n).remove()
+            self._drop_heard(n)
         self.heard, self._heard_no = [h for h, _ in kept], [n for _, n in kept]
         kept_t = [(m, n) for m, n in zip(self.touches, self._touch_no) if m.time + TOUCH_SHOW_S > t]
         for n in set(self._touch_no) - {n for _, n in kept_t}:
-            if n in self.markers:
-                self.markers.pop(n).remove()
+            _drop(self.markers, n)
         self.touches, self._touch_no = [m for m, _ in kept_t], [n for _, n in kept_t]
+
+    def _drop_heard(self, n: int) -> None:
+        self.balls.pop(n, None)  # a child of the line: removed with it
+        _drop(self.lines, n)
 
     def draw(self, t: float, selected: str | None) -> None:
         """Show the marks due at ``t`` (the heard lines of ``selected`` only); remove the others."""
@@ -224,9 +225,8 @@ class SenseMarks:
         for s in self.sounds:
             st = ring_state(s, t)
             h = self.rings.get(s.index)
-            if st is None:
-                if h is not None:  # over (or not yet): its node goes, a seek back makes it again
-                    self.rings.pop(s.index).remove()
+            if st is None:  # over (or not yet): its node goes, a seek back makes it again
+                _drop(self.rings, s.index)
                 continue
             radius, opacity = st
             if h is None:
@@ -261,8 +261,7 @@ class SenseMarks:
                 )
                 continue
             if not on:
-                self.balls.pop(n, None)  # a child of the line: removed with it
-                self.lines.pop(n).remove()
+                self._drop_heard(n)
         for tm, n in zip(self.touches, self._touch_no):
             on = tm.time <= t < tm.time + TOUCH_SHOW_S
             h = self.markers.get(n)
@@ -276,7 +275,7 @@ class SenseMarks:
                     )
                 continue
             if not on:
-                self.markers.pop(n).remove()
+                _drop(self.markers, n)
 
     def shown(self, t: float) -> list[str]:
         """One line per mark shown at ``t`` for the status panel (plain text, to be escaped)."""
@@ -288,3 +287,10 @@ class SenseMarks:
             if m.time <= t < m.time + TOUCH_SHOW_S:
                 out.append(f"touch: {m.agent} {m.segment} on {m.object} ({'expected' if m.expected else 'unexpected'})")
         return out
+
+
+def _drop(nodes: dict, key) -> None:
+    """Remove the viewer node under ``key`` (if there is one) and forget it."""
+    h = nodes.pop(key, None)
+    if h is not None:
+        h.remove()
