@@ -19,6 +19,7 @@ from eyehand.collision import (
     SPHERE,
     Obstacles,
     arm_capsules,
+    arm_clearance,
     capsule_clearance,
     capsule_distances,
     closest_contacts,
@@ -260,6 +261,33 @@ def test_arm_capsules_match_capsules_in_world():
         a1, b1, _ = arm_capsules(model, side, S, Qs[0])
         assert a1.shape == (3, 3)
         np.testing.assert_allclose(a1, want0[0], atol=1e-12, rtol=0)
+
+
+def test_arm_clearance_is_capsule_clearance_of_the_arm_capsules():
+    """The guard's one-call test against the two public queries it fuses, exactly, over seeded
+    postures near a box, a sphere and a capsule; bad input names the value."""
+    model = build_humanoid(1.75)
+    rng = np.random.default_rng(9)
+    S = transform(t=(0.0, 0.0, 1.4))
+    obs = Obstacles.from_capsules([[0.1, 0.3, 1.0]], [[0.4, 0.3, 1.1]], 0.05)
+    sc = Scene()
+    sc.add_box((0.6, 0.4, 0.04), transform(t=(0.0, 0.45, 0.9)))
+    sc.add_sphere(0.06, transform(t=(-0.2, 0.35, 1.2)))
+    obs = Obstacles.concatenate([obs, Obstacles.from_scene(sc)])
+    touching = 0
+    for side in ("right", "left"):
+        chain = model.arm_chain(side)
+        for _ in range(60):
+            q7 = rng.uniform(chain.lower, chain.upper)
+            got = arm_clearance(model, side, S, q7, obs)
+            P0, P1, R = arm_capsules(model, side, S, q7)
+            assert np.array_equal(got, capsule_clearance(P0, P1, R, obs))
+            touching += bool(got.min() < 0.0)
+    assert 0 < touching < 120  # some postures go into the obstacles, some do not
+    with pytest.raises(ValueError, match="q7"):
+        arm_clearance(model, "right", S, np.zeros(6), obs)
+    with pytest.raises(TypeError, match="obstacles"):
+        arm_clearance(model, "right", S, np.zeros(7), "table")
 
 
 def test_bad_input_names_the_value():

@@ -12,6 +12,7 @@ from .kernels import BOX, CAPSULE, CYLINDER, MESH, SPHERE
 from .obstacles import KIND_NAMES, Obstacles, rigid_inverse
 from .queries import (
     Contacts,
+    arm_clearance,
     capsule_clearance,
     capsule_distances,
     closest_contacts,
@@ -30,6 +31,7 @@ __all__ = [
     "Contacts",
     "Obstacles",
     "arm_capsule_geometry",
+    "arm_clearance",
     "arm_capsules",
     "capsule_clearance",
     "capsule_distances",

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..validate import check_finite_array, show_value
 from . import kernels as K
+from .arm import arm_capsules
 from .obstacles import Obstacles
 
 
@@ -127,6 +128,17 @@ def capsule_clearance(p0, p1, radius, obstacles: Obstacles, *, cutoff=np.inf) ->
     out = np.empty(len(A))
     kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn = _args(obs)
     K.clearance_kernel(A, B, R, kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn, c, out)
+    return out
+
+
+def arm_clearance(model, side, shoulder2world, q7, obstacles: Obstacles) -> np.ndarray:
+    """(3,) signed clearance of one arm's capsules (upper arm, forearm, hand) at posture ``q7``:
+    :func:`eyehand.collision.arm_capsules` and :func:`capsule_clearance` in one call, validated
+    once (the contact guard's test, run every tick of every moving arm)."""
+    P0, P1, R = arm_capsules(model, side, shoulder2world, check_finite_array("q7", q7, (7,)))
+    obs = check_obstacles(obstacles)
+    out = np.empty(3)
+    K.clearance_kernel(P0, P1, R, *_args(obs), np.inf, out)
     return out
 
 

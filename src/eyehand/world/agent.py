@@ -63,7 +63,14 @@ from ..body import (
     posture,
     shoulder2world,
 )
-from ..collision import arm_capsules, capsule_clearance, capsule_distances, closest_contacts, path_clearance
+from ..collision import (
+    arm_capsules,
+    arm_clearance,
+    capsule_clearance,
+    capsule_distances,
+    closest_contacts,
+    path_clearance,
+)
 from ..hearing import AuditoryObservation, HearingParams, heard_covariance
 from ..memory.base import MemoryModel
 from ..motion import grip
@@ -1072,8 +1079,7 @@ class Agent:
 
             def clearance(tt: float, side=side, sh2w=sh2w, traj=traj, chain=chain, obs=obs):
                 q7 = np.clip(traj.position_at(tt), chain.lower, chain.upper)
-                P0, P1, R = arm_capsules(self.model, side, sh2w, q7)
-                c = capsule_clearance(P0.reshape(-1, 3), P1.reshape(-1, 3), R, obs)
+                c = arm_clearance(self.model, side, sh2w, q7, obs)
                 return q7, c
 
             q7, c = clearance(t_next)
