@@ -1557,8 +1557,9 @@ class Agent:
     def record_event(self, ev) -> None:
         """Keep a memory event (the summary's list keeps non-body objects) and tell the listeners."""
         w = self.world
-        name = w.name_of(ev.object_id)
-        obj = w.scene.get(ev.object_id) if ev.object_id in w.scene else None
+        scene = w.scene
+        obj = scene.get(ev.object_id) if ev.object_id in scene else None
+        name = obj.name if obj is not None else w.name_of(ev.object_id)  # a removed object keeps its name
         if obj is None or obj.owner is None:
             # the agent's event list (summary.json) keeps objects; body segments (hundreds in a
             # crowd) go to the listeners (telemetry) only
