@@ -104,7 +104,8 @@ class Scene:
         self._slot: dict[int, int] = {}
         self._pose_buf = np.zeros((16, 4, 4))  # capacity doubles: adding n objects is O(n)
         self._poses = self._pose_buf[:0]
-        self._slot_lut = np.full(1, -1, dtype=np.int64)  # id -> slot for batch updates
+        self._slot_lut = np.full(1, -1, dtype=np.int64)  # id -> slot for batch updates (-1: none)
+        self._top = 0  # the largest id in the scene (0: empty)
         self._packed: dict | None = None
         self.geometry_version = 0
         """Incremented on every add or remove (renderers cache packed geometry on it)."""
@@ -115,7 +116,7 @@ class Scene:
 
     # ---------------------------------------------------------------- adding and removing
     def _next_id(self) -> int:
-        nxt = (max(self._objects) + 1) if self._objects else 1
+        nxt = self._top + 1
         if nxt > MAX_ID:
             raise ValueError(
                 f"no free object id: the next id {nxt} exceeds the codec's MAX_ID "
@@ -153,6 +154,13 @@ class Scene:
             self._pose_buf = buf
         self._pose_buf[n] = T
         self._poses = self._pose_buf[: n + 1]
+        self._top = max(self._top, oid)
+        lut = self._slot_lut
+        if oid >= len(lut):  # capacity doubles: adding n objects is O(n)
+            lut = np.full(max(2 * len(lut), oid + 1), -1, dtype=np.int64)
+            lut[: len(self._slot_lut)] = self._slot_lut
+            self._slot_lut = lut
+        lut[oid] = n
         self._changed()
         return oid
 
@@ -226,17 +234,18 @@ class Scene:
         self._pose_buf[slot : n - 1] = self._pose_buf[slot + 1 : n]
         self._poses = self._pose_buf[: n - 1]
         self._slot = {i: s for s, i in enumerate(self._order)}
+        if oid == self._top:
+            self._top = max(self._objects) if self._objects else 0
+        lut = np.full(self._top + 1, -1, dtype=np.int64)
+        if self._order:
+            lut[np.asarray(self._order)] = np.arange(len(self._order))
+        self._slot_lut = lut
         self._changed()
 
     def _changed(self) -> None:
         self._packed = None
         self.geometry_version += 1
         self.pose_version += 1
-        top = max(self._objects) if self._objects else 0
-        lut = np.full(top + 1, -1, dtype=np.int64)
-        if self._order:
-            lut[np.asarray(self._order)] = np.arange(len(self._order))
-        self._slot_lut = lut
 
     # ---------------------------------------------------------------- poses
     def _check_id(self, object_id) -> int:

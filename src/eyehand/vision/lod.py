@@ -5,10 +5,14 @@ instead of 48), a capsule a hexagonal prism with a pointed cap at each end (24 i
 boxes (12 triangles) and loaded meshes keep their full detail. The vertices lie slightly outside
 the true surface (by ``SCALE``) so that the coarse silhouette covers about the same pixels as the
 true one: the face centres then lie slightly inside it. Meshes are made once per distinct shape
-(a crowd's bodies share a few dozen) and kept in a bounded cache.
+(a crowd's bodies share a few dozen) and kept in a bounded cache; a scene's packed geometry
+(:func:`render_geometry`) is built once per geometry version and shared by all its renderers.
 """
 
 from __future__ import annotations
+
+import threading
+import weakref
 
 import numpy as np
 
@@ -161,3 +165,62 @@ def pack_coarse(objects, v_base: int, f_base: int):
     V = np.concatenate(Vs) if Vs else np.zeros((0, 3))
     F = np.concatenate(Fs).astype(np.int32) if Fs else np.zeros((0, 3), np.int32)
     return V, F, cols
+
+
+_GEOMETRY: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_GEOMETRY_LOCK = threading.Lock()
+
+
+def render_geometry(scene) -> dict:
+    """The builtin renderer's geometry of ``scene``, built once per ``geometry_version`` and
+    shared read-only by every renderer of the scene (each agent's eye, lod or not).
+
+    Keys: ``V`` (Nv, 3) float64 object-frame vertices (full detail, then every slot's 8 box
+    corners, then the coarse meshes); ``F`` (Nf, 3) int32 global vertex indices in the same
+    order; ``slots`` (N, 12) int64 (see :func:`eyehand.vision.raster.render_kernel`);
+    ``spheres`` (N, 4) object-frame bounding spheres; ``max_object_vertices``: the most vertices
+    of one object at any level (the size of the renderer's per-object vertex scratch);
+    ``version``: the geometry version it was built at. The arrays are read-only.
+    """
+    version = scene.geometry_version
+    hit = _GEOMETRY.get(scene)
+    if hit is not None and hit["version"] == version:
+        return hit
+    with _GEOMETRY_LOCK:  # the world's render threads may ask at once
+        hit = _GEOMETRY.get(scene)
+        if hit is None or hit["version"] != version:
+            hit = _build_geometry(scene, version)
+            _GEOMETRY[scene] = hit
+    return hit
+
+
+def _build_geometry(scene, version: int) -> dict:
+    pk = scene.packed()
+    nv0, nf0, nobj = len(pk["vertices"]), len(pk["faces"]), len(pk["ids"])
+    nlod = len(pk["lod_vertices"])
+    ar = np.arange(nobj, dtype=np.int64)
+    MV, MF, mid = pack_coarse(scene.objects, nv0 + nlod, nf0 + 12 * nobj)
+    slots = np.ascontiguousarray(
+        np.column_stack(
+            [
+                pk["v_start"],
+                pk["v_count"],
+                pk["f_start"],
+                pk["f_count"],
+                pk["ids"],
+                pk["closed"],
+                nv0 + 8 * ar,
+                nf0 + 12 * ar,
+                mid,
+            ]
+        )
+        .astype(np.int64)
+        .reshape(-1, 12)
+    )
+    spheres = np.ascontiguousarray(np.column_stack([pk["center"], pk["radius"]]).reshape(-1, 4))
+    V = np.ascontiguousarray(np.concatenate([pk["vertices"], pk["lod_vertices"], MV]))
+    F = np.ascontiguousarray(np.concatenate([pk["faces"], pk["lod_faces"] + nv0, MF]), dtype=np.int32)
+    most = max(int(pk["v_count"].max()) if nobj else 0, int(mid[:, 1].max()) if nobj else 0, 8)
+    for a in (V, F, slots, spheres):
+        a.setflags(write=False)
+    return {"V": V, "F": F, "slots": slots, "spheres": spheres, "max_object_vertices": most, "version": version}

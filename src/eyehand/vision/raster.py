@@ -253,9 +253,37 @@ def raster_queue(TI, TF, m, ids, depth, iz_far, iz_near):
 
 
 @numba.njit(cache=True, inline="always")
-def _emit(TI, TF, m, X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, cull, oid, W, H):
+def _emit(
+    TI,
+    TF,
+    m,
+    X0,
+    Y0,
+    X1,
+    Y1,
+    X2,
+    Y2,
+    u0,
+    v0,
+    iy0,
+    u1,
+    v1,
+    iy1,
+    u2,
+    v2,
+    iy2,
+    cull,
+    oid,
+    W,
+    H,
+    ids,
+    depth,
+    iz_far,
+    iz_near,
+):
     """Queue a projected triangle unless it is a culled back face, degenerate, or covers no
-    pixel centre; returns the new queue length."""
+    pixel centre; returns the new queue length. A full queue is rasterised first (in order, so
+    the image is the same as with one long queue)."""
     area = (X1 - X0) * (Y2 - Y0) - (Y1 - Y0) * (X2 - X0)
     if area == 0 or (cull and area > 0):
         return m
@@ -268,7 +296,8 @@ def _emit(TI, TF, m, X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, i
     if i0 > i1 or j0 > j1:
         return m
     if m >= TI.shape[0]:
-        return -1
+        raster_queue(TI, TF, m, ids, depth, iz_far, iz_near)
+        m = 0
     TI[m, 0] = X0
     TI[m, 1] = Y0
     TI[m, 2] = X1
@@ -351,22 +380,22 @@ def render_kernel(
     spheres : (N, 4) float64 bounding-sphere centre (object frame) and radius
     poses : (N, 4, 4) object2world; world2eye : (4, 4)
     cam : (9,) float64 fx, fy, cx, cy, near, far, lod_px, cull_px, mid_px (0 turns a rule off)
-    PF : (Nv, 6) float64 scratch (view xyz, 1/y, u, v);
-    PI : (Nv, 3) int64 scratch (fixed-point u, v, outcode); poly : (2, 16, 3) float64 scratch
+    PF : (n, 6) float64 scratch (view xyz, 1/y, u, v) of one object's vertices (n: the most of
+    any object at any level); PI : (n, 3) int64 scratch (fixed-point u, v, outcode);
+    poly : (2, 16, 3) float64 scratch; TI (q, 7) int64, TF (q, 9) float64: the triangle queue
     cells, cell_start, members, wspheres : the scene's spatial index (``Scene.spatial_index``)
     marks : (ceil(N / 64),) int64 zeros (scratch bitmap of candidate slots; left zeroed)
     excl : (k,) int64 slots not drawn
     counts : (3,) int64 out: objects drawn at full detail, as their box, as their coarse mesh
 
-    Returns the number of objects drawn, or -1 if the triangle queue was too small (the caller
-    grows it and calls again).
+    Returns the number of objects drawn.
 
     Three phases: cull the index's cells against the frustum (and, with ``cull_px``, cells whose
     objects all project smaller than that) into a bitmap of candidate slots; transform, cull and
     clip the candidates *in slot order* (so the image is the same as drawing every object: ties
     in depth go to the earlier slot as before) into a queue of screen triangles; rasterise the
     queue in one tight loop (which compiles to much faster code than rasterising inside the
-    object loop). Level of detail: an object whose bounding sphere projects to a radius under
+    object loop; a full queue is rasterised and emptied on the way, in order). Level of detail: an object whose bounding sphere projects to a radius under
     ``mid_px`` pixels is drawn with its coarse mesh (if it has one), under ``lod_px`` pixels as
     its object-frame bounding box, under ``cull_px`` not at all (its conservative bound leaves it
     a few pixels at most).
@@ -528,10 +557,11 @@ def render_kernel(
                 vn = slots[s, 9]
                 f0 = slots[s, 10]
                 fn = slots[s, 11]
-            for v in range(v0, v0 + vn):
-                x = M[0, 0] * V[v, 0] + M[0, 1] * V[v, 1] + M[0, 2] * V[v, 2] + M[0, 3]
-                y = M[1, 0] * V[v, 0] + M[1, 1] * V[v, 1] + M[1, 2] * V[v, 2] + M[1, 3]
-                z = M[2, 0] * V[v, 0] + M[2, 1] * V[v, 1] + M[2, 2] * V[v, 2] + M[2, 3]
+            for v in range(vn):  # PF, PI rows: the object's own vertices (its faces index only them)
+                gv = v0 + v
+                x = M[0, 0] * V[gv, 0] + M[0, 1] * V[gv, 1] + M[0, 2] * V[gv, 2] + M[0, 3]
+                y = M[1, 0] * V[gv, 0] + M[1, 1] * V[gv, 1] + M[1, 2] * V[gv, 2] + M[1, 3]
+                z = M[2, 0] * V[gv, 0] + M[2, 1] * V[gv, 1] + M[2, 2] * V[gv, 2] + M[2, 3]
                 PF[v, 0] = x
                 PF[v, 1] = y
                 PF[v, 2] = z
@@ -549,9 +579,9 @@ def render_kernel(
                     PI[v, 0] = _fix(uu)
                     PI[v, 1] = _fix(vv)
             for f in range(f0, f0 + fn):
-                a = F[f, 0]
-                b = F[f, 1]
-                c = F[f, 2]
+                a = F[f, 0] - v0
+                b = F[f, 1] - v0
+                c = F[f, 2] - v0
                 if not inside:
                     oa = PI[a, 2]
                     ob = PI[b, 2]
@@ -607,9 +637,11 @@ def render_kernel(
                                 oid,
                                 W,
                                 H,
+                                ids,
+                                depth,
+                                iz_far,
+                                iz_near,
                             )
-                            if m < 0:
-                                return -1
                         continue
                 m = _emit(
                     TI,
@@ -634,9 +666,11 @@ def render_kernel(
                     oid,
                     W,
                     H,
+                    ids,
+                    depth,
+                    iz_far,
+                    iz_near,
                 )
-                if m < 0:
-                    return -1
     raster_queue(TI, TF, m, ids, depth, iz_far, iz_near)
     counts[0] = drawn - coarse - mid
     counts[1] = coarse

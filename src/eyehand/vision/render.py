@@ -21,10 +21,13 @@ import numpy as np
 
 from ..validate import check_rigid_transform
 from .camera import Camera
-from .lod import pack_coarse
+from .lod import render_geometry
 
 RENDERER_KINDS = ("builtin", "gl")
 ENV_VAR = "EYEHAND_RENDERER"
+QUEUE_TRIANGLES = 16384
+"""Screen triangles queued before the builtin kernel rasterises them (it flushes a full queue
+and goes on: the same pixels in the same order, with scratch that does not grow with the scene)."""
 
 
 class RendererUnavailable(RuntimeError):
@@ -56,8 +59,10 @@ def _check_out(out, camera: Camera):
 class BuiltinRenderer:
     """The numba rasteriser (see :mod:`eyehand.vision.raster` for the exact rules).
 
-    One object per agent: scratch buffers are preallocated and reused; ``render(..., out=)``
-    writes into caller arrays so a steady-state frame allocates nothing large.
+    One object per render thread: scratch buffers (one object's vertices, a bounded triangle
+    queue) are preallocated and reused; the scene's packed geometry is built once per geometry
+    version and shared by every renderer (:func:`eyehand.vision.lod.render_geometry`);
+    ``render(..., out=)`` writes into caller arrays so a steady-state frame allocates nothing large.
     """
 
     kind = "builtin"
@@ -92,7 +97,7 @@ class BuiltinRenderer:
         self._poly = np.zeros((2, 16, 3))
         self._w2e = np.eye(4)
         self._nv = -1
-        self._TI: np.ndarray | None = None  # triangle scratch, grown by _prepare
+        self._TI: np.ndarray | None = None  # triangle queue scratch, made by _prepare
         self._TF: np.ndarray | None = None
         self._version = None
         self._scene = None
@@ -104,49 +109,21 @@ class BuiltinRenderer:
         """Of those, objects drawn with their coarse mesh (level of detail)."""
 
     def _prepare(self, scene) -> None:
-        pk = scene.packed()
-        nv0, nf0, nobj = len(pk["vertices"]), len(pk["faces"]), len(pk["ids"])
-        nv = nv0 + len(pk["lod_vertices"])
-        nq = len(pk["faces"]) + 256  # clipped triangles may fan out into several
-        if self._TI is None or len(self._TI) < nq:
-            self._TI = np.zeros((nq, 7), dtype=np.int64)
-            self._TF = np.zeros((nq, 9))
-        ar = np.arange(nobj, dtype=np.int64)
-        nlod = len(pk["lod_vertices"])
-        if self.lod:
-            MV, MF, mid = pack_coarse(scene.objects, nv0 + nlod, nf0 + 12 * nobj)
-        else:
-            MV, MF = np.zeros((0, 3)), np.zeros((0, 3), np.int32)
-            mid = np.zeros((nobj, 4), dtype=np.int64)
-        nv += len(MV)
+        g = render_geometry(scene)
+        self._V = g["V"]
+        self._F = g["F"]
+        self._slots = g["slots"]
+        self._spheres = g["spheres"]
+        nv = max(int(g["max_object_vertices"]), 16)
         if nv > self._nv:
-            n = max(nv, 16)
-            self._PF = np.zeros((n, 6))
-            self._PI = np.zeros((n, 3), dtype=np.int64)
-            self._nv = n
-        self._slots = np.ascontiguousarray(
-            np.column_stack(
-                [
-                    pk["v_start"],
-                    pk["v_count"],
-                    pk["f_start"],
-                    pk["f_count"],
-                    pk["ids"],
-                    pk["closed"],
-                    nv0 + 8 * ar,
-                    nf0 + 12 * ar,
-                    mid,
-                ]
-            )
-            .astype(np.int64)
-            .reshape(-1, 12)
-        )
-        self._spheres = np.ascontiguousarray(np.column_stack([pk["center"], pk["radius"]]).reshape(-1, 4))
-        # one vertex and face space: full detail, then every slot's box
-        self._V = np.ascontiguousarray(np.concatenate([pk["vertices"], pk["lod_vertices"], MV]))
-        self._F = np.ascontiguousarray(np.concatenate([pk["faces"], pk["lod_faces"] + nv0, MF]), dtype=np.int32)
-        self._marks = np.zeros((nobj + 63) // 64, dtype=np.int64)
-        self._version = scene.geometry_version
+            self._PF = np.zeros((nv, 6))
+            self._PI = np.zeros((nv, 3), dtype=np.int64)
+            self._nv = nv
+        if self._TI is None:
+            self._TI = np.zeros((QUEUE_TRIANGLES, 7), dtype=np.int64)
+            self._TF = np.zeros((QUEUE_TRIANGLES, 9))
+        self._marks = np.zeros((len(g["slots"]) + 63) // 64, dtype=np.int64)
+        self._version = g["version"]
         self._scene = scene
         self._excluded = None
         self._excl = np.zeros(0, dtype=np.int64)
@@ -181,35 +158,29 @@ class BuiltinRenderer:
             self._excl = np.flatnonzero(scene.slot_mask(excl)).astype(np.int64)
             self._excluded = excl
         ix = scene.spatial_index()
-        while True:
-            n = self._raster.render_kernel(
-                self._V,
-                self._F,
-                self._slots,
-                self._spheres,
-                scene.poses,
-                self._w2e,
-                self._cam,
-                ids,
-                depth,
-                self._PF,
-                self._PI,
-                self._poly,
-                self._TI,
-                self._TF,
-                ix["cells"],
-                ix["cell_start"],
-                ix["members"],
-                ix["spheres"],
-                self._marks,
-                self._excl,
-                self._counts,
-            )
-            if n >= 0:
-                break
-            self._marks[:] = 0  # the kernel stopped half way through the candidates
-            self._TI = np.zeros((2 * len(self._TI), 7), dtype=np.int64)
-            self._TF = np.zeros((len(self._TI), 9))
+        n = self._raster.render_kernel(
+            self._V,
+            self._F,
+            self._slots,
+            self._spheres,
+            scene.poses,
+            self._w2e,
+            self._cam,
+            ids,
+            depth,
+            self._PF,
+            self._PI,
+            self._poly,
+            self._TI,
+            self._TF,
+            ix["cells"],
+            ix["cell_start"],
+            ix["members"],
+            ix["spheres"],
+            self._marks,
+            self._excl,
+            self._counts,
+        )
         self.objects_drawn = n
         self.objects_coarse = int(self._counts[1])
         self.objects_mid = int(self._counts[2])
