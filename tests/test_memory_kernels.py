@@ -6,6 +6,9 @@ random looks (random poses and the identity, one-observation looks, cut boxes, e
 moved objects, bodies and the own body, random view queries) both give the same events and the
 same store; on the machine the goldens come from the floats agree bit for bit (the kernels follow
 numpy's order of operations), here to 1e-12 m so that another BLAS build does not fail the test.
+``seen_in_cones`` and ``leaving_iconic`` (no BLAS in them) are checked against the numpy
+expressions they replaced for exact equality, over seeded random stores (ties, cone edges, stale
+rows beyond the count, every status).
 """
 
 from __future__ import annotations
@@ -422,3 +425,112 @@ def test_image_query_kernel_answers_as_the_percept():
     np.testing.assert_array_equal(in_view, p.places_in_view(P))
     np.testing.assert_array_equal(covered, p.places_covered(P))
     assert 100 < in_view.sum() < len(P) and covered.sum() > 20
+
+
+def _seen_in_cones_numpy(status, ids, items, P_view, n, look_cone, scene_cone):
+    """The numpy expressions ``seen_in_cones`` replaced (LayeredMemory's look-cone test)."""
+    seen = (status[:n] == iconic._SEEN) | (status[:n] == iconic._PART)
+    P = P_view[:n][seen]
+    norm = np.linalg.norm(P, axis=1)
+    looked = P[:, 1] >= np.cos(look_cone) * norm
+    in_scene = P[:, 1] >= np.cos(scene_cone) * norm if scene_cone is not None else np.zeros(len(P), dtype=bool)
+    return ids[:n][seen], items[:n][seen], looked, in_scene
+
+
+def _leaving_iconic_numpy(ids, times, outside, t, max_age, capacity):
+    """The numpy expressions ``leaving_iconic`` replaced (LayeredMemory's iconic-layer limits)."""
+    if outside:
+        in_iconic = ~np.isin(ids, np.fromiter(outside, dtype=np.int64, count=len(outside)))
+    else:
+        in_iconic = np.ones(len(ids), dtype=bool)
+    keep = in_iconic.copy()
+    if max_age is not None:
+        keep &= (t - times) <= max_age
+    if capacity is not None and int(keep.sum()) > capacity:
+        alive = np.nonzero(keep)[0]
+        order = np.lexsort((ids[alive], -times[alive]))
+        keep[alive[order[capacity:]]] = False
+    return np.nonzero(in_iconic & ~keep)[0]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_seen_in_cones_kernel_matches_numpy_exactly(seed):
+    from eyehand.memory import kernels
+
+    rng = np.random.default_rng(1000 + seed)
+    for _ in range(40):
+        cap = int(rng.integers(1, 300))
+        n = int(rng.integers(0, cap + 1))  # rows beyond n are stale: never read
+        status = rng.integers(0, 6, cap).astype(np.int8)
+        ids = rng.permutation(np.arange(1, 5 * cap + 1))[:cap].astype(np.int64)
+        items = np.where(rng.random(cap) < 0.3, rng.integers(1, 50, cap), ids).astype(np.int64)
+        P = rng.normal(0.0, 2.0, (cap, 3))
+        P[rng.random(cap) < 0.05] = 0.0  # at the eye: within every cone
+        edge = rng.random(cap) < 0.1  # exactly on a cone (up to the rounding both share)
+        ang = float(rng.choice([0.1, 0.35, np.pi / 4, 1.2]))
+        P[edge] = np.column_stack(
+            [np.sin(ang) * np.ones(edge.sum()), np.cos(ang) * np.ones(edge.sum()), 0.0 * P[edge, 2]]
+        )
+        look = float(rng.choice([ang, rng.uniform(0.01, np.pi)]))
+        scene = None if rng.random() < 0.3 else float(rng.choice([ang, rng.uniform(0.01, np.pi)]))
+        got = kernels.seen_in_cones(
+            status,
+            ids,
+            items,
+            P,
+            n,
+            float(np.cos(look)),
+            float(np.cos(scene)) if scene is not None else 0.0,
+            scene is not None,
+        )
+        want = _seen_in_cones_numpy(status, ids, items, P, n, look, scene)
+        for g, w, dt in zip(got, want, (np.int64, np.int64, np.bool_, np.bool_)):
+            assert g.dtype == dt
+            np.testing.assert_array_equal(g, w)
+
+
+def test_seen_in_cones_of_a_store_matches_numpy_over_random_looks():
+    m = IconicMemory(agent="me", bodies=_bodies, moved_min_distance=0.05)
+    n_looked = 0
+    for t, moves, obs, view in _looks(7, 80):
+        m.observe(obs, t, eye2world=moves[-1], view=view)
+        for look, scene in ((0.35, 1.0), (0.2, None), (np.pi, 0.05)):
+            got = m.seen_in_cones(look, scene)
+            st = m._status[: m._n]
+            want = _seen_in_cones_numpy(st, m.ids, m.items, m.P_in_view, m._n, look, scene)
+            for g, w in zip(got, want):
+                np.testing.assert_array_equal(g, w)
+            np.testing.assert_array_equal(got[0], m.ids[m.seen_mask])
+            n_looked += int(got[2].sum())
+    assert n_looked > 100
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_leaving_iconic_kernel_matches_numpy_exactly(seed):
+    from eyehand.memory import kernels
+
+    rng = np.random.default_rng(2000 + seed)
+    n_left = 0
+    for _ in range(60):
+        n = int(rng.integers(0, 200))
+        ids = rng.permutation(np.arange(1, 3 * n + 2))[:n].astype(np.int64)  # storage order, not sorted
+        # few distinct times: ties in recency, broken by the id
+        times = rng.choice(np.round(rng.uniform(0.0, 10.0, 6), 2), n) if n else np.zeros(0)
+        outside = set(ids[rng.random(n) < 0.3].tolist()) if rng.random() < 0.7 else set()
+        t = float(rng.choice([10.0, 12.5, float(times.max()) if n else 0.0]))
+        max_age = None if rng.random() < 0.3 else float(rng.choice([0.0, 1.0, 2.5, 50.0, t - times[0] if n else 1.0]))
+        capacity = None if rng.random() < 0.3 else int(rng.integers(0, max(n, 1) + 5))
+        got = kernels.leaving_iconic(
+            ids,
+            times,
+            np.array(sorted(outside), dtype=np.int64),
+            t,
+            -1.0 if max_age is None else max_age,
+            -1 if capacity is None else capacity,
+        )
+        want = _leaving_iconic_numpy(ids, times, outside, t, max_age, capacity)
+        assert got.dtype == np.int64
+        np.testing.assert_array_equal(got, want)
+        assert not set(ids[got].tolist()) & outside  # only rows still in the layer leave it
+        n_left += len(got)
+    assert n_left > 100
