@@ -142,8 +142,21 @@ class EventLog:
                 callback(event)
 
     def emit_all(self, events: Iterable[MemoryEvent]) -> None:
+        """``emit`` each event in order (one loop, the same calls as ``emit`` makes)."""
+        if type(self).emit is not EventLog.emit:  # a subclass's own emit
+            for event in events:
+                self.emit(event)
+            return
         for event in events:
-            self.emit(event)
+            if self.keep:
+                self.events.append(event)
+            forward = self._forward
+            if forward is not None:
+                forward(event)
+            if self._subscribers:
+                for callback, wanted in tuple(self._subscribers):
+                    if wanted is None or event.kind in wanted:
+                        callback(event)
 
     def of_kind(self, kind: EventKind | str, object_id: int | None = None) -> list[MemoryEvent]:
         """Kept events of one kind (optionally for one object), in order."""

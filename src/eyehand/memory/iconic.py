@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import replace
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -69,6 +70,25 @@ _REFINE_RATIO = 4.0
 _OWN = -1  # item code of the agent's own body segments: never remembered
 # on_view_moved takes the exact new pose when the old one matches the tracked pose this closely.
 _POSE_MATCH_ATOL = 1e-9  # matrix entries: the same pose up to roundoff (not a length or a time)
+# A look's events are gathered as (key, kind, id, displacement, layer) tuples, key = id * _STRIDE +
+# the kind's KIND_ORDER (the order events are delivered in), and made into MemoryEvents once, sorted
+# (``_deliver``): no per-event method call, keyword dict or enum hash on the way.
+_STRIDE = 16
+assert len(KIND_ORDER) <= _STRIDE
+_FIRST, _AGAIN, _MOVED, _PARTIAL, _LOST, _OCCL, _ABSENT, _FORGOT = (
+    EventKind.FIRST_SEEN,
+    EventKind.SEEN_AGAIN,
+    EventKind.MOVED,
+    EventKind.PARTIAL,
+    EventKind.LOST,
+    EventKind.OCCLUDED,
+    EventKind.EXPECTED_BUT_ABSENT,
+    EventKind.FORGOTTEN,
+)
+_O_FIRST, _O_AGAIN, _O_MOVED, _O_PARTIAL, _O_LOST, _O_OCCL, _O_ABSENT, _O_FORGOT = (
+    KIND_ORDER[k] for k in (_FIRST, _AGAIN, _MOVED, _PARTIAL, _LOST, _OCCL, _ABSENT, _FORGOT)
+)
+_KEY = itemgetter(0)
 
 
 def check_time(name: str, value) -> float:
@@ -321,15 +341,32 @@ class IconicMemory:
         if eye2world is not None:
             self._set_pose(check_rigid_transform("eye2world", eye2world))
         self._last_look = t
-        events: list[MemoryEvent] = []
+        events: list = []  # gathered as tuples (see _deliver)
         seen_rows = self._integrate(observations, t, events)
         if self._sensed and len(seen_rows):
             clear_sensed(self._sensed, self._ids[seen_rows])
         self._classify_unseen(seen_rows, t, view, events)
         self._forget_by_limits(t, events)
-        events.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(events)
-        return events
+        return self._deliver(t, events)
+
+    def _deliver(self, t: float, pending: list) -> list[MemoryEvent]:
+        """Make the gathered events (``_STRIDE`` tuples, or MemoryEvents a subclass appended), in
+        delivery order (by id, then kind; ties in the order gathered), send them to
+        :attr:`events` and return them."""
+        if not pending:
+            return []
+        for i, p in enumerate(pending):
+            if type(p) is not tuple:  # a ready event
+                pending[i] = (p.object_id * _STRIDE + KIND_ORDER[p.kind], None, p, None, None)
+        pending.sort(key=_KEY)
+        lay = self.layer_of
+        agent = self.agent
+        out = [
+            MemoryEvent(t, kind, oid, agent, lay(oid) if layer is None else layer, d) if kind is not None else oid
+            for _, kind, oid, d, layer in pending
+        ]
+        self.events.emit_all(out)
+        return out
 
     def _event(self, t, kind, oid, **kw) -> MemoryEvent:
         if "layer" not in kw:
@@ -458,16 +495,17 @@ class IconicMemory:
             self._row.update(zip(self._ids[n0 : self._n].tolist(), range(n0, self._n)))
         news = np.nonzero(flags)[0]
         if len(news):
-            ev = self._event
+            add = events.append
             for f, oid, d in zip(flags[news].tolist(), ids[news].tolist(), disp[news].tolist()):
+                key = oid * _STRIDE
                 if f & _k.F_FIRST:
-                    events.append(ev(t, EventKind.FIRST_SEEN, oid))
+                    add((key + _O_FIRST, _FIRST, oid, None, None))
                 if f & _k.F_AGAIN:
-                    events.append(ev(t, EventKind.SEEN_AGAIN, oid))
+                    add((key + _O_AGAIN, _AGAIN, oid, None, None))
                 if f & _k.F_MOVED:
-                    events.append(ev(t, EventKind.MOVED, oid, displacement=d))
+                    add((key + _O_MOVED, _MOVED, oid, d, None))
                 if f & _k.F_PARTIAL:
-                    events.append(ev(t, EventKind.PARTIAL, oid))
+                    add((key + _O_PARTIAL, _PARTIAL, oid, None, None))
         return rows[rows >= 0]
 
     def _classify_unseen(self, seen_rows: np.ndarray, t: float, view: ViewQuery | None, events: list) -> None:
@@ -496,14 +534,15 @@ class IconicMemory:
         _k.classify_unseen(r, in_view, covered, view is not None, self._status, self._pix, MIN_ABSENT_PIXELS, flags)
         news = np.nonzero(flags)[0]
         if len(news):
-            ev = self._event
+            add = events.append
             for f, oid in zip(flags[news].tolist(), self._ids[r[news]].tolist()):
+                key = oid * _STRIDE
                 if f & _k.F_LOST:
-                    events.append(ev(t, EventKind.LOST, oid))
+                    add((key + _O_LOST, _LOST, oid, None, None))
                 if f & _k.F_OCCLUDED:
-                    events.append(ev(t, EventKind.OCCLUDED, oid))
+                    add((key + _O_OCCL, _OCCL, oid, None, None))
                 elif f & _k.F_ABSENT:
-                    events.append(ev(t, EventKind.EXPECTED_BUT_ABSENT, oid))
+                    add((key + _O_ABSENT, _ABSENT, oid, None, None))
 
     def _forget_by_limits(self, t: float, events: list) -> None:
         n = self._n
@@ -518,8 +557,8 @@ class IconicMemory:
             order = np.lexsort((self._ids[alive], -self._time[alive]))
             drop[alive[order[self.capacity :]]] = True
         rows = np.nonzero(drop)[0]
-        for oid in self._ids[rows]:
-            events.append(self._event(t, EventKind.FORGOTTEN, oid, layer="iconic"))
+        for oid in self._ids[rows].tolist():
+            events.append((oid * _STRIDE + _O_FORGOT, _FORGOT, oid, None, "iconic"))
         self._remove_rows(rows)
 
     def decay(self, time: float) -> list[MemoryEvent]:
@@ -527,11 +566,9 @@ class IconicMemory:
         t = check_time("time", time)
         if self._last_look is not None and t < self._last_look:
             raise ValueError(f"time must not go back: got {t!r} after a look at {self._last_look!r}")
-        events: list[MemoryEvent] = []
+        events: list = []
         self._forget_by_limits(t, events)
-        events.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(events)
-        return events
+        return self._deliver(t, events)
 
     # ---------------------------------------------------------------- queries
     def _query_row(self, object_id) -> int | None:
