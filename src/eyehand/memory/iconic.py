@@ -416,6 +416,9 @@ class IconicMemory:
     def item_of(self, object_id: int) -> int:
         """The memory item ``object_id`` belongs to: itself, or the id standing for its body."""
         oid = check_object_id(object_id)
+        lut = self._item_lut
+        if oid < len(lut) and lut[oid] != 0:  # asked before
+            return int(lut[oid])
         return int(self._items_of(np.array([oid], dtype=np.int64))[0])
 
     def is_body(self, object_id: int) -> bool:

@@ -218,7 +218,7 @@ class LayeredMemory:
                     found = layer.get(item)
                     if found is not None:
                         found.refreshed = t
-        reasons: dict[int, set[str]] = {int(i): {"looked_at"} for i in items_seen[looked]}
+        reasons: dict[int, set[str]] = {i: {"looked_at"} for i in items_seen[looked].tolist()}
         scene = set(items_seen[in_scene].tolist())
         if self.rules.promote_moving:
             for e in events:
