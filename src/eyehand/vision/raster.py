@@ -253,37 +253,9 @@ def raster_queue(TI, TF, m, ids, depth, iz_far, iz_near):
 
 
 @numba.njit(cache=True, inline="always")
-def _emit(
-    TI,
-    TF,
-    m,
-    X0,
-    Y0,
-    X1,
-    Y1,
-    X2,
-    Y2,
-    u0,
-    v0,
-    iy0,
-    u1,
-    v1,
-    iy1,
-    u2,
-    v2,
-    iy2,
-    cull,
-    oid,
-    W,
-    H,
-    ids,
-    depth,
-    iz_far,
-    iz_near,
-):
+def _emit(TI, TF, m, X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, cull, oid, W, H):
     """Queue a projected triangle unless it is a culled back face, degenerate, or covers no
-    pixel centre; returns the new queue length. A full queue is rasterised first (in order, so
-    the image is the same as with one long queue)."""
+    pixel centre; returns the new queue length, or -1 when the queue is full."""
     area = (X1 - X0) * (Y2 - Y0) - (Y1 - Y0) * (X2 - X0)
     if area == 0 or (cull and area > 0):
         return m
@@ -296,8 +268,7 @@ def _emit(
     if i0 > i1 or j0 > j1:
         return m
     if m >= TI.shape[0]:
-        raster_queue(TI, TF, m, ids, depth, iz_far, iz_near)
-        m = 0
+        return -1
     TI[m, 0] = X0
     TI[m, 1] = Y0
     TI[m, 2] = X1
@@ -388,14 +359,15 @@ def render_kernel(
     excl : (k,) int64 slots not drawn
     counts : (3,) int64 out: objects drawn at full detail, as their box, as their coarse mesh
 
-    Returns the number of objects drawn.
+    Returns the number of objects drawn, or -1 if the triangle queue was too small (the caller
+    grows it and calls again).
 
     Three phases: cull the index's cells against the frustum (and, with ``cull_px``, cells whose
     objects all project smaller than that) into a bitmap of candidate slots; transform, cull and
     clip the candidates *in slot order* (so the image is the same as drawing every object: ties
     in depth go to the earlier slot as before) into a queue of screen triangles; rasterise the
     queue in one tight loop (which compiles to much faster code than rasterising inside the
-    object loop; a full queue is rasterised and emptied on the way, in order). Level of detail: an object whose bounding sphere projects to a radius under
+    object loop). Level of detail: an object whose bounding sphere projects to a radius under
     ``mid_px`` pixels is drawn with its coarse mesh (if it has one), under ``lod_px`` pixels as
     its object-frame bounding box, under ``cull_px`` not at all (its conservative bound leaves it
     a few pixels at most).
@@ -637,11 +609,9 @@ def render_kernel(
                                 oid,
                                 W,
                                 H,
-                                ids,
-                                depth,
-                                iz_far,
-                                iz_near,
                             )
+                            if m < 0:
+                                return -1
                         continue
                 m = _emit(
                     TI,
@@ -666,11 +636,9 @@ def render_kernel(
                     oid,
                     W,
                     H,
-                    ids,
-                    depth,
-                    iz_far,
-                    iz_near,
                 )
+                if m < 0:
+                    return -1
     raster_queue(TI, TF, m, ids, depth, iz_far, iz_near)
     counts[0] = drawn - coarse - mid
     counts[1] = coarse

@@ -26,8 +26,8 @@ from .lod import render_geometry
 RENDERER_KINDS = ("builtin", "gl")
 ENV_VAR = "EYEHAND_RENDERER"
 QUEUE_TRIANGLES = 16384
-"""Screen triangles queued before the builtin kernel rasterises them (it flushes a full queue
-and goes on: the same pixels in the same order, with scratch that does not grow with the scene)."""
+"""Screen triangles a builtin renderer's queue holds at first; a frame that queues more is drawn
+again with a queue twice as long (kept), so the queue grows with the views, not the scene."""
 
 
 class RendererUnavailable(RuntimeError):
@@ -59,8 +59,8 @@ def _check_out(out, camera: Camera):
 class BuiltinRenderer:
     """The numba rasteriser (see :mod:`eyehand.vision.raster` for the exact rules).
 
-    One object per render thread: scratch buffers (one object's vertices, a bounded triangle
-    queue) are preallocated and reused; the scene's packed geometry is built once per geometry
+    One object per render thread: scratch buffers (one object's vertices, a triangle queue that
+    grows with the views) are preallocated and reused; the scene's packed geometry is built once per geometry
     version and shared by every renderer (:func:`eyehand.vision.lod.render_geometry`);
     ``render(..., out=)`` writes into caller arrays so a steady-state frame allocates nothing large.
     """
@@ -158,29 +158,35 @@ class BuiltinRenderer:
             self._excl = np.flatnonzero(scene.slot_mask(excl)).astype(np.int64)
             self._excluded = excl
         ix = scene.spatial_index()
-        n = self._raster.render_kernel(
-            self._V,
-            self._F,
-            self._slots,
-            self._spheres,
-            scene.poses,
-            self._w2e,
-            self._cam,
-            ids,
-            depth,
-            self._PF,
-            self._PI,
-            self._poly,
-            self._TI,
-            self._TF,
-            ix["cells"],
-            ix["cell_start"],
-            ix["members"],
-            ix["spheres"],
-            self._marks,
-            self._excl,
-            self._counts,
-        )
+        while True:
+            n = self._raster.render_kernel(
+                self._V,
+                self._F,
+                self._slots,
+                self._spheres,
+                scene.poses,
+                self._w2e,
+                self._cam,
+                ids,
+                depth,
+                self._PF,
+                self._PI,
+                self._poly,
+                self._TI,
+                self._TF,
+                ix["cells"],
+                ix["cell_start"],
+                ix["members"],
+                ix["spheres"],
+                self._marks,
+                self._excl,
+                self._counts,
+            )
+            if n >= 0:
+                break
+            self._marks[:] = 0  # the kernel stopped half way through the candidates
+            self._TI = np.zeros((2 * len(self._TI), 7), dtype=np.int64)  # grown for good
+            self._TF = np.zeros((len(self._TI), 9))
         self.objects_drawn = n
         self.objects_coarse = int(self._counts[1])
         self.objects_mid = int(self._counts[2])
