@@ -209,3 +209,29 @@ def test_scene_import_stays_light():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_ids_slots_and_removal_count_follow_random_adds_and_removes():
+    """``ids`` (kept as an array), the slot lookup of ``set_poses`` and ``removal_count`` against the
+    object list over 2000 seeded adds and removes."""
+    from eyehand.scene import Scene
+    from eyehand.transforms import transform
+
+    rng = np.random.default_rng(0)
+    sc = Scene()
+    removed = 0
+    for k in range(2000):
+        if len(sc) and rng.random() < 0.3:
+            sc.remove(int(rng.choice(sc.ids)))
+            removed += 1
+        else:
+            free = int(rng.integers(1, 5000))
+            sc.add_sphere(0.1, object_id=free if rng.random() < 0.2 and free not in sc else None)
+        want = np.array([o.object_id for o in sc.objects], dtype=np.int32)
+        assert np.array_equal(sc.ids, want) and sc.removal_count == removed
+        if k % 97 == 0 and len(sc):
+            pick = rng.choice(want, size=min(5, len(want)), replace=False)
+            T = np.stack([transform(t=(float(i), 0.0, 0.0)) for i in range(len(pick))])
+            sc.set_poses(pick, T)
+            for i, oid in enumerate(pick):
+                assert sc.pose(int(oid))[0, 3] == float(i)

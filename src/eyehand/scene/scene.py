@@ -104,8 +104,9 @@ class Scene:
         self._slot: dict[int, int] = {}
         self._pose_buf = np.zeros((16, 4, 4))  # capacity doubles: adding n objects is O(n)
         self._poses = self._pose_buf[:0]
-        self._slot_lut: np.ndarray | None = None  # id -> slot for batch updates (built when asked)
-        self._max_id = 0  # the largest id in use (the next free id is one more)
+        self._id_buf = np.zeros(16, dtype=np.int32)  # ids in slot order, grown like the poses
+        self._slot_lut = np.full(1, -1, dtype=np.int64)  # id -> slot for batch updates (-1: none)
+        self._top = 0  # the largest id in the scene (0: empty)
         self._packed: dict | None = None
         self.geometry_version = 0
         """Incremented on every add or remove (renderers cache packed geometry on it)."""
@@ -118,7 +119,7 @@ class Scene:
 
     # ---------------------------------------------------------------- adding and removing
     def _next_id(self) -> int:
-        nxt = self._max_id + 1
+        nxt = self._top + 1
         if nxt > MAX_ID:
             raise ValueError(
                 f"no free object id: the next id {nxt} exceeds the codec's MAX_ID "
@@ -146,7 +147,6 @@ class Scene:
             owner = tuple(owner)
         obj = SceneObject(oid, nm, shape, params, tess, owner, self, rgb)
         self._objects[oid] = obj
-        self._max_id = max(self._max_id, oid)
         self._names[nm] = oid
         self._slot[oid] = len(self._order)
         self._order.append(oid)
@@ -157,6 +157,18 @@ class Scene:
             self._pose_buf = buf
         self._pose_buf[n] = T
         self._poses = self._pose_buf[: n + 1]
+        if n == len(self._id_buf):
+            ib = np.zeros(2 * n, dtype=np.int32)
+            ib[:n] = self._id_buf
+            self._id_buf = ib
+        self._id_buf[n] = oid
+        self._top = max(self._top, oid)
+        lut = self._slot_lut
+        if oid >= len(lut):  # capacity doubles: adding n objects is O(n)
+            lut = np.full(max(2 * len(lut), oid + 1), -1, dtype=np.int64)
+            lut[: len(self._slot_lut)] = self._slot_lut
+            self._slot_lut = lut
+        lut[oid] = n
         self._changed()
         return oid
 
@@ -224,31 +236,26 @@ class Scene:
         oid = self._check_id(object_id)
         obj = self._objects.pop(oid)
         self.removal_count += 1
-        if oid == self._max_id:
-            self._max_id = max(self._objects) if self._objects else 0
         del self._names[obj.name]
         slot = self._slot.pop(oid)
         self._order.pop(slot)
         n = len(self._poses)
         self._pose_buf[slot : n - 1] = self._pose_buf[slot + 1 : n]
         self._poses = self._pose_buf[: n - 1]
+        self._id_buf[slot : n - 1] = self._id_buf[slot + 1 : n].copy()
         self._slot = {i: s for s, i in enumerate(self._order)}
+        if oid == self._top:
+            self._top = max(self._objects) if self._objects else 0
+        lut = np.full(self._top + 1, -1, dtype=np.int64)
+        if self._order:
+            lut[np.asarray(self._order)] = np.arange(len(self._order))
+        self._slot_lut = lut
         self._changed()
 
     def _changed(self) -> None:
         self._packed = None
         self.geometry_version += 1
         self.pose_version += 1
-        self._slot_lut = None  # rebuilt by the next batch update (adding n objects stays O(n))
-
-    def _lut(self) -> np.ndarray:
-        lut = self._slot_lut
-        if lut is None:
-            lut = np.full(self._max_id + 1, -1, dtype=np.int64)
-            if self._order:
-                lut[np.asarray(self._order)] = np.arange(len(self._order))
-            self._slot_lut = lut
-        return lut
 
     # ---------------------------------------------------------------- poses
     def _check_id(self, object_id) -> int:
@@ -284,9 +291,8 @@ class Scene:
         bad = ~rigid_transform_mask(T)
         if np.any(bad):
             raise ValueError(f"object2world must be rigid transforms; bad for ids {idx[bad][:5].tolist()}")
-        lut = self._lut()
-        ok = (idx > 0) & (idx < len(lut))
-        slots = np.where(ok, lut[np.where(ok, idx, 0)], -1)
+        ok = (idx > 0) & (idx < len(self._slot_lut))
+        slots = np.where(ok, self._slot_lut[np.where(ok, idx, 0)], -1)
         if np.any(slots < 0):
             raise ValueError(f"ids not in the scene: {idx[slots < 0][:5].tolist()}")
         self._poses[slots] = T
@@ -316,8 +322,8 @@ class Scene:
 
     @property
     def ids(self) -> np.ndarray:
-        """(N,) int32 ids in slot order."""
-        return np.asarray(self._order, dtype=np.int32)
+        """(N,) int32 ids in slot order (a copy: kept as an array, no per-call conversion of the slot list)."""
+        return self._id_buf[: len(self._order)].copy()
 
     def __len__(self) -> int:
         return len(self._order)
