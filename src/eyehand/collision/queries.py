@@ -138,7 +138,8 @@ def arm_clearance(model, side, shoulder2world, q7, obstacles: Obstacles) -> np.n
     P0, P1, R = arm_capsules(model, side, shoulder2world, check_finite_array("q7", q7, (7,)))
     obs = check_obstacles(obstacles)
     out = np.empty(3)
-    K.clearance_kernel(P0, P1, R, *_args(obs), np.inf, out)
+    kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn = _args(obs)
+    K.clearance_kernel(P0, P1, R, kind, w2o, params, centre, bound, ts, tc, tris, tsph, pn, np.inf, out)
     return out
 
 
