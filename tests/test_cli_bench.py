@@ -34,3 +34,17 @@ def test_bench_vision_json():
 def test_bench_crowd_json():
     r = _bench("crowd", "--sizes", "3")
     assert r["3"]["realtime_factor"] > 0
+
+
+def test_crowd_human_motor_variant_runs_both_and_rejects_unknown_params():
+    """The on/off comparison reports both variants, and a parameter name that BehaviourParams
+    lacks is an error, not a silent default."""
+    import pytest
+
+    from eyehand.bench.crowd import HUMAN_MOTOR_OFF, _one, human_motor_cost
+
+    r = human_motor_cost(3, 0.2, repeats=1)
+    assert set(r["total_us_per_agent_tick"]) == {"on", "off"} and r["off"] == HUMAN_MOTOR_OFF
+    assert r["total_ratio_on_over_off"] > 0 and set(r["stages_us_per_agent_tick"]["on"]) >= {"vision", "motion"}
+    with pytest.raises(TypeError, match="no_such_param"):
+        _one(3, 0.05, params={"no_such_param": 1.0})

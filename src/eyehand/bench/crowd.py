@@ -183,10 +183,7 @@ def hearing_cost(
         "hearing_us_per_agent_tick": float(np.median([r["us_per_agent_tick"]["hearing"] for r in runs["with"]])),
         "total_us_per_agent_tick": total,
         "total_ratio_with_over_without": total["with"] / total["without"],
-        "stages_us_per_agent_tick": {
-            k: {s: float(np.median([r["us_per_agent_tick"][s] for r in v])) for s in v[0]["us_per_agent_tick"]}
-            for k, v in runs.items()
-        },
+        "stages_us_per_agent_tick": _median_stages(runs),
     }
 
 
@@ -217,10 +214,7 @@ def human_motor_cost(n_agents: int = 100, seconds: float = 3.0, repeats: int = 3
         "tick_ms_median": tick,
         "total_ratio_on_over_off": total["on"] / total["off"],
         "tick_ratio_on_over_off": tick["on"] / tick["off"],
-        "stages_us_per_agent_tick": {
-            k: {s: float(np.median([r["us_per_agent_tick"][s] for r in v])) for s in v[0]["us_per_agent_tick"]}
-            for k, v in runs.items()
-        },
+        "stages_us_per_agent_tick": _median_stages(runs),
         "reached": {k: [r["reached"] for r in v] for k, v in runs.items()},
     }
 
@@ -237,6 +231,14 @@ def print_human_motor(r: dict) -> None:
     )
     for name, v in r["stages_us_per_agent_tick"].items():
         print(f"  {name:>4}: " + ", ".join(f"{s} {x:.1f}" for s, x in v.items()))
+
+
+def _median_stages(runs: dict[str, list]) -> dict:
+    """Per variant, the median µs per agent-tick of each stage over its runs."""
+    return {
+        k: {s: float(np.median([r["us_per_agent_tick"][s] for r in v])) for s in v[0]["us_per_agent_tick"]}
+        for k, v in runs.items()
+    }
 
 
 SIZES = (10, 100, 300, 1000, 3000)

@@ -301,12 +301,18 @@ class Obstacles:
                 raise ValueError(f"indices out of range 0..{len(self) - 1}: {idx.tolist()[:5]}")
         else:
             raise ValueError(f"mask_or_indices must be a boolean mask or integer indices, got {sel.dtype} {sel.shape}")
+        return self.take(idx, self.world2object[idx], self.centre[idx])
+
+    def take(self, idx: np.ndarray, world2object: np.ndarray, centre: np.ndarray) -> Obstacles:
+        """The obstacles at integer indices ``idx`` (checked by the caller) with their
+        ``world2object`` (k, 4, 4) and bounding-sphere ``centre`` (k, 3) given: a subset at poses
+        already worked out (the world's per-tick queries re-pose the whole scene once)."""
         return Obstacles(
             ids=self.ids[idx],
             kind=self.kind[idx],
-            world2object=np.ascontiguousarray(self.world2object[idx]),
+            world2object=np.ascontiguousarray(world2object),
             params=self.params[idx],
-            centre=np.ascontiguousarray(self.centre[idx]),
+            centre=np.ascontiguousarray(centre),
             bound=self.bound[idx],
             tri_start=self.tri_start[idx],
             tri_count=self.tri_count[idx],

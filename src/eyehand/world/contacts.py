@@ -114,17 +114,4 @@ class WorldGeometry:
             known = known_ids if isinstance(known_ids, (set, frozenset)) else set(known_ids)
             keep &= is_body | np.array([i in known for i in ids.tolist()], dtype=bool)
         k = np.flatnonzero(keep)
-        return Obstacles(  # the kept candidates at the current poses, in one construction
-            ids=ids[k],
-            kind=cand.kind[k],
-            world2object=w2o[idx[k]],
-            params=cand.params[k],
-            centre=c[k],
-            bound=cand.bound[k],
-            tri_start=cand.tri_start[k],
-            tri_count=cand.tri_count[k],
-            triangles=cand.triangles,
-            tri_sphere=cand.tri_sphere,
-            local_centre=cand.local_centre[k],
-            pseudo=cand.pseudo,
-        )
+        return cand.take(k, w2o[idx[k]], c[k])  # the kept candidates at the current poses
