@@ -177,3 +177,38 @@ def test_bad_fk_input(body):
         body.arm_chain("middle")
     with pytest.raises(ValueError, match="posture"):
         posture(body, "lying")
+
+
+def test_batched_fk_of_bodies_is_each_bodys_fk_bit_for_bit():
+    """``forward_kinematics_bodies`` (one kernel call for a tick's moving bodies) and
+    ``eye2world_bodies`` against ``forward_kinematics`` and ``eye2world`` body by body, exactly:
+    seeded bodies of different sizes and arm lengths, random postures and placements, one body
+    with unequal eye angles (vergence: the averaged rotation)."""
+    from eyehand.body import eye2world, eye2world_bodies, forward_kinematics, forward_kinematics_bodies
+    from eyehand.transforms import heading2world
+
+    rng = np.random.default_rng(21)
+    models = [
+        build_humanoid(float(h), upper_arm=float(u))
+        for h, u in zip(rng.uniform(1.5, 1.95, 6), rng.uniform(0.26, 0.36, 6))
+    ]
+    Q = np.stack([rng.uniform(0.5 * m.lower, 0.5 * m.upper) for m in models])
+    for m, q in zip(models, Q):  # no vergence, as the gaze controller drives the eyes
+        q[m.index("eye_yaw_l")], q[m.index("eye_pitch_l")] = q[m.index("eye_yaw_r")], q[m.index("eye_pitch_r")]
+    Q[2, models[2].index("eye_yaw_l")] += 0.2  # one body verges
+    roots = np.stack([heading2world((*rng.uniform(-5, 5, 2), 0.0), float(rng.uniform(-3, 3))) for _ in models])
+    m0 = models[0]
+    F = forward_kinematics_bodies(m0.joint_parent, m0.joint_axis, np.stack([m.joint_origin for m in models]), Q, roots)
+    E = eye2world_bodies(m0.segments["eye_r"], m0.segments["eye_l"], F)
+    for i, m in enumerate(models):
+        want = forward_kinematics(m, Q[i], roots[i])
+        assert np.array_equal(F[i], want)
+        assert np.array_equal(E[i], eye2world(m, want))
+    with pytest.raises(ValueError, match="Q"):
+        forward_kinematics_bodies(
+            m0.joint_parent, m0.joint_axis, np.stack([m.joint_origin for m in models]), Q[:, :-1], roots
+        )
+    bad = roots.copy()
+    bad[1, 0, 3] = np.nan
+    with pytest.raises(ValueError, match="roots2world"):
+        forward_kinematics_bodies(m0.joint_parent, m0.joint_axis, np.stack([m.joint_origin for m in models]), Q, bad)

@@ -70,6 +70,40 @@ def _fk_batch_kernel(parent, origin, axis, Q, roots, out):
         _fk_kernel(parent, origin, axis, Q[b], roots[b], out[b])
 
 
+@numba.njit(cache=True, nogil=True)
+def _fk_bodies_kernel(parent, origins, axis, Q, roots, out):
+    for b in range(Q.shape[0]):
+        _fk_kernel(parent, origins[b], axis, Q[b], roots[b], out[b])
+
+
+def forward_kinematics_bodies(parent, axis, origins, Q, roots2world, out=None) -> np.ndarray:
+    """FK of ``n`` bodies of one topology (the same ``parent`` (J,) and ``axis`` (J, 3), as every
+    ``build_humanoid`` body has) with their own joint ``origins`` (n, J, 3) (their sizes), joint
+    angles ``Q`` (n, J) and placements ``roots2world`` (n, 4, 4), in one kernel call:
+    (n, J + 1, 4, 4), each body's frames as :func:`forward_kinematics` gives them, bit for bit.
+    The world poses all of a tick's moving bodies with it."""
+    n, J = len(Q), len(parent)
+    Qa = check_finite_array("Q", Q, (n, J))
+    R = check_finite_array("roots2world", roots2world, (n, 4, 4))
+    origins_a = check_finite_array("origins", origins, (n, J, 3))
+    if out is None:
+        out = np.empty((n, J + 1, 4, 4))
+    _fk_bodies_kernel(parent, origins_a, axis, Qa, R, out)
+    return out
+
+
+def eye2world_bodies(eye_r: int, eye_l: int, frames2world: np.ndarray) -> np.ndarray:
+    """:func:`eye2world` of a batch of bodies' frames (n, F, 4, 4) (frame indices ``eye_r``,
+    ``eye_l``): (n, 4, 4), the same arithmetic element by element."""
+    E = frames2world[:, eye_r].copy()
+    E[:, :3, 3] = 0.5 * (frames2world[:, eye_r, :3, 3] + frames2world[:, eye_l, :3, 3])
+    Rr, Rl = frames2world[:, eye_r, :3, :3], frames2world[:, eye_l, :3, :3]
+    for i in np.flatnonzero(np.abs(Rr - Rl).max(axis=(1, 2)) > 1e-9):  # vergence: as eye2world
+        U, _, Vt = np.linalg.svd(Rr[i] + Rl[i])
+        E[i, :3, :3] = U @ Vt
+    return E
+
+
 def forward_kinematics(model: BodyModel, q, root2world=None, out=None) -> np.ndarray:
     """World transforms of every frame for joint angles ``q`` (n_dof,) rad.
 

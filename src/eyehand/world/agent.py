@@ -213,6 +213,7 @@ class AgentState:
     half_widths: dict = field(default_factory=dict)  # object id -> half-width the agent's eye measured, m
     heights: dict = field(default_factory=dict)  # object id -> height the agent's eye measured, m
     orient_pending: Orient | None = None  # a sound's orienting response, waiting for its gaze onset
+    pose_due: tuple[float, float] | None = None  # (t, t_next): act() moved the joints, the world poses the body
     capture_until: float | None = None  # attention raised by a sound until then
     attention_before_capture: str | None = None
     next_footstep_at: float | None = None  # while walking: when the next foot strikes the floor
@@ -905,8 +906,17 @@ class Agent:
         ):
             r.head_onset = float(plan.t_head_start)
             self._onset(OnsetKind.HEAD, r)
-        forward_kinematics(self.model, q, st.root2world, out=st.frames2world)
-        st.eye2world = eye2world(self.model, st.frames2world)
+        st.pose_due = (t, t_next)  # the world runs the FK of every moving body in one call, then posed()
+
+    def posed(self, eye2world_now: np.ndarray | None = None) -> None:
+        """The rest of the act stage once this tick's frames are in ``frames2world`` (the world's
+        batched FK, or ``forward_kinematics`` here when called alone): the view frame (given, or
+        worked out), then the contact guard."""
+        st = self.state
+        assert st.pose_due is not None  # act() moved the joints this tick
+        t, t_next = st.pose_due
+        st.pose_due = None
+        st.eye2world = eye2world(self.model, st.frames2world) if eye2world_now is None else eye2world_now
         if st.motor.arms:
             self._guard_arms(t, t_next)
 

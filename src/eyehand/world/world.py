@@ -23,6 +23,7 @@ import numpy as np
 from ..attention import AttentionScheduler
 from ..attention.levels import check_level
 from ..behaviour.grasp import palm_aim, true_grasp_point
+from ..body import eye2world_bodies, forward_kinematics_bodies
 from ..hearing import Sound
 from ..memory import EventLog, IconicMemory, LayeredMemory
 from ..memory.base import MemoryModel
@@ -124,6 +125,7 @@ class World:
         self._hand_ids: frozenset[int] = frozenset()
         self._hand_ids_version = -1
         self._agents: dict[str, Agent] = {}
+        self._topologies: dict[int, tuple] = {}  # id(body model) -> (model, topology key)
         self.scheduler = AttentionScheduler(self.dt)
         self._eyes = Eyes(renderer, camera)
         if threads is None:
@@ -566,6 +568,7 @@ class World:
         t_next = t + self.dt
         for a in agents:
             a.act(t_next)
+        self._pose_moving([a for a in agents if a.state.pose_due is not None])
         t2 = _clock()
         for a in agents:
             a.update_memory_frame()
@@ -582,6 +585,35 @@ class World:
             f = getattr(li, "on_tick", None)
             if f is not None:
                 f(self)
+
+    def _pose_moving(self, movers: list[Agent]) -> None:
+        """Forward kinematics and view frames of this tick's moving bodies, one kernel call per
+        body topology (the same arithmetic per body as ``forward_kinematics``), then each agent's
+        contact guard (``Agent.posed``)."""
+        groups: dict[tuple, list[Agent]] = {}
+        for a in movers:
+            groups.setdefault(self._topology(a.model), []).append(a)
+        for group in groups.values():
+            m = group[0].model
+            F = forward_kinematics_bodies(
+                m.joint_parent,
+                m.joint_axis,
+                np.stack([a.model.joint_origin for a in group]),
+                np.stack([a.state.q for a in group]),
+                np.stack([a.state.root2world for a in group]),
+            )
+            E = eye2world_bodies(m.segments["eye_r"], m.segments["eye_l"], F)
+            for i, a in enumerate(group):
+                a.state.frames2world[:] = F[i]
+                a.posed(E[i])
+
+    def _topology(self, model) -> tuple:
+        """A key shared by body models whose joints hang and turn alike (only their sizes differ)."""
+        key = self._topologies.get(id(model))
+        if key is None or key[0] is not model:
+            key = (model, (model.joint_parent.tobytes(), model.joint_axis.tobytes(), model.n_frames))
+            self._topologies[id(model)] = key
+        return key[1]
 
     def run(self, seconds: float, progress: Callable[[], None] | None = None) -> None:
         """Advance by ``seconds`` of simulated time (rounded to whole ticks)."""
