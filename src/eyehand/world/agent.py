@@ -1715,6 +1715,8 @@ class Agent:
 
     def _orienting(self, t: float) -> None:
         st = self.state
+        if st.capture_until is None and st.orient_pending is None:
+            return  # nothing heard to turn to, no capture to end (every agent, every tick)
         if st.capture_until is not None and t >= st.capture_until - 1e-9 and st.reach.idle:
             if st.attention_before_capture is not None:
                 self.attention = st.attention_before_capture

@@ -73,8 +73,9 @@ class Motor:
 
     def moving(self, t: float) -> bool:
         """Is a trajectory still under way at ``t``?"""
-        if any(t <= a.t_end + 1e-9 for a in self.arms.values()):
-            return True
+        for a in self.arms.values():  # a loop, not any(generator): asked for every agent every tick
+            if t <= a.t_end + 1e-9:
+                return True
         return self.spine is not None and t <= self.spine.t_end + 1e-9
 
     # --- planning
