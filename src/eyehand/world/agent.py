@@ -816,9 +816,12 @@ class Agent:
         if obs is None:
             self._other_hand_answer = (key, False)
             return False
-        hands = self.world.hand_segment_ids() - set(self.hand_ids)
         table = st.percept.observations
-        mask = np.fromiter((int(i) in hands for i in table.ids.tolist()), dtype=bool, count=len(table.ids))
+        lut = self.world.hand_segment_lut()  # id -> is a hand segment of some body
+        ids = np.asarray(table.ids, dtype=np.int64)
+        mask = lut[np.minimum(ids, len(lut) - 1)] & (ids < len(lut))
+        for own in self.hand_ids:
+            mask &= ids != own
         answer = False
         if mask.any():
             # the other bodies' hands in this look, in the same view frame as the object: one array

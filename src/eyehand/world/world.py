@@ -124,6 +124,7 @@ class World:
         self.geometry = WorldGeometry(self.scene)  # collision geometry for planning and contacts
         self._hand_ids: frozenset[int] = frozenset()
         self._hand_ids_version = -1
+        self._hand_lut, self._hand_lut_version = np.zeros(1, dtype=bool), -1
         self._agents: dict[str, Agent] = {}
         self._topologies: dict[int, tuple] = {}  # id(body model) -> (model, topology key)
         self.scheduler = AttentionScheduler(self.dt)
@@ -203,6 +204,17 @@ class World:
             )
             self._hand_ids_version = sc.geometry_version
         return self._hand_ids
+
+    def hand_segment_lut(self) -> np.ndarray:
+        """``hand_segment_ids`` as a boolean table indexed by id (cached until the geometry changes):
+        one array lookup per observation table instead of a set test per id."""
+        sc = self.scene
+        if self._hand_lut_version != sc.geometry_version:
+            ids = np.fromiter(self.hand_segment_ids(), dtype=np.int64)
+            lut = np.zeros(int(ids.max()) + 1 if len(ids) else 1, dtype=bool)
+            lut[ids] = True
+            self._hand_lut, self._hand_lut_version = lut, sc.geometry_version
+        return self._hand_lut
 
     # ------------------------------------------------------------------ holding (touch and physics)
     def grasp(self, agent: Agent, side: Side, object_id: int) -> str:
