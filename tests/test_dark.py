@@ -117,62 +117,20 @@ def test_bar_dark_over_20_seeds_median_time_to_touch():
 
 
 # --- the policy's rules without sight, as a table (no world) -----------------------------------
-from dataclasses import dataclass, field  # noqa: E402
+
+from worlds import TARGET, FakeMemory, FakeSenses, fake_body  # noqa: E402
 
 from eyehand.behaviour import commands as C  # noqa: E402
 from eyehand.behaviour import policy  # noqa: E402
 from eyehand.behaviour.phases import Phase, ReachRequest  # noqa: E402
-from eyehand.behaviour.senses import BodySense  # noqa: E402
 from eyehand.memory.base import Belief, Visibility  # noqa: E402
-
-TARGET = 7
-
-
-@dataclass
-class _Mem:
-    beliefs: dict = field(default_factory=dict)
-
-    def believed(self, object_id):
-        return self.beliefs.get(object_id)
-
-
-@dataclass
-class _Senses:
-    time: float
-    memory: _Mem
-    body: BodySense
-    attention: str = "passive"
-    percept_time: float | None = 0.4
-
-    def seen_now(self, object_id):
-        return None
-
-    def object_id(self, name):
-        return TARGET
 
 
 def _senses(t, known=True, **kw):
-    base = dict(
-        eye2world=np.eye(4),
-        root2world=np.eye(4),
-        dominant_hand="right",
-        gaze_settled=True,
-        gaze_settled_at=0.5,
-        gaze_onset=0.3,
-        gaze_landed_at=0.45,
-        gaze_latency=0.2,
-        gaze_in_chest=(0.0, 0.0),
-        arm_plan=(0.5, 0.5),
-        goal_status=None,
-        goal_foveal=False,
-        plan_miss_m=None,
-        spine_planned=False,
-        spine_plan_end=None,
-        vision_on=False,
-    )
+    base = dict(arm_plan=(0.5, 0.5), goal_foveal=False, plan_miss_m=None, vision_on=False)
     base.update(kw)
     b = Belief(TARGET, np.array([0.2, 0.5, -0.3]), 0.4, 0.6, np.array([0.0, 1.0, 0.0]), 50, Visibility.NOT_SEEN)
-    return _Senses(t, _Mem({TARGET: b} if known else {}), BodySense(**base))
+    return FakeSenses(t, FakeMemory({TARGET: b} if known else {}), fake_body(**base), percept_time=0.4)
 
 
 def _state(phase, **kw):

@@ -13,8 +13,6 @@ rows beyond the count, every status).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -50,21 +48,7 @@ class NumpyIconic(IconicMemory):
         k = len(observations)
         if k == 0:
             return np.zeros(0, dtype=np.int64)
-        if hasattr(observations, "sph"):  # ObservationTable: already arrays
-            tab: Any = observations
-            ids, sph, pix = tab.ids, tab.sph, tab.pixels
-            times = np.full(k, tab.time)
-            cut: Any = getattr(tab, "cut", None)
-            sig: Any = getattr(tab, "sigma", None)
-            if cut is None or sig is None:
-                cut, sig = np.zeros(k, dtype=np.int64), np.zeros((k, 3))
-        else:
-            ids = np.fromiter((o.object_id for o in observations), dtype=np.int64, count=k)
-            sph = np.array([(o.distance, o.azimuth, o.elevation) for o in observations], dtype=np.float64)
-            times = np.fromiter((o.time for o in observations), dtype=np.float64, count=k)
-            pix = np.fromiter((o.pixel_count for o in observations), dtype=np.int64, count=k)
-            cut = np.fromiter((o.cut for o in observations), dtype=np.int64, count=k)
-            sig = np.array([o.sigma_in_view for o in observations], dtype=np.float64).reshape(k, 3)
+        ids, sph, times, pix, cut, sig = iconic.observation_arrays(observations)  # the same inputs
         items = self._items_of(ids)
         mine = items == iconic._OWN
         if mine.any():  # the agent's own body is never an item of its memory

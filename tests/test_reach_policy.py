@@ -7,66 +7,20 @@ the rules of the method (docs/behaviour.md). No world, no renderer.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from worlds import TARGET, FakeMemory, FakeSenses
+from worlds import fake_body as body
 
 from eyehand.behaviour import commands as C
 from eyehand.behaviour import policy
 from eyehand.behaviour.params import BehaviourParams
 from eyehand.behaviour.phases import Phase, ReachRequest, Status
-from eyehand.behaviour.senses import BodySense
 from eyehand.memory.base import Belief, Visibility
 
-TARGET = 7
 P = BehaviourParams()
-
-
-@dataclass
-class FakeMemory:
-    beliefs: dict = field(default_factory=dict)
-
-    def believed(self, object_id):
-        return self.beliefs.get(object_id)
-
-
-@dataclass
-class FakeSenses:
-    time: float = 1.0
-    memory: FakeMemory = field(default_factory=FakeMemory)
-    body: BodySense = None
-    attention: str = "passive"
-    percept_time: float | None = 0.9
-    seen: set = field(default_factory=set)
-
-    def seen_now(self, object_id):
-        return object() if object_id in self.seen else None
-
-    def object_id(self, name):
-        return TARGET
-
-
-def body(**kw) -> BodySense:
-    base = dict(
-        eye2world=np.eye(4),
-        root2world=np.eye(4),
-        dominant_hand="right",
-        gaze_settled=True,
-        gaze_settled_at=0.5,
-        gaze_onset=0.3,
-        gaze_landed_at=0.45,
-        gaze_latency=0.2,
-        gaze_in_chest=(0.0, 0.0),
-        arm_plan=None,
-        goal_status=None,
-        goal_foveal=True,
-        plan_miss_m=0.0,
-        spine_planned=False,
-        spine_plan_end=None,
-    )
-    base.update(kw)
-    return BodySense(**base)
 
 
 def belief(p=(0.2, 0.5, -0.3), visibility=Visibility.SEEN) -> Belief:

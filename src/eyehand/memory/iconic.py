@@ -111,6 +111,26 @@ def optional_limit(name: str, value, kind=float):
     return check_positive(name, value)
 
 
+def observation_arrays(observations) -> tuple:
+    """``(ids, sph, times, pixels, cut, sigma)`` arrays of a look's observations: an
+    ``ObservationTable`` (already arrays, one time stamp) or a list of ``Observation``."""
+    k = len(observations)
+    if hasattr(observations, "sph"):  # ObservationTable: already arrays
+        tab: Any = observations
+        cut: Any = getattr(tab, "cut", None)
+        sig: Any = getattr(tab, "sigma", None)
+        if cut is None or sig is None:
+            cut, sig = np.zeros(k, dtype=np.int64), np.zeros((k, 3))
+        return tab.ids, tab.sph, np.full(k, tab.time), tab.pixels, cut, sig
+    ids = np.fromiter((o.object_id for o in observations), dtype=np.int64, count=k)
+    sph = np.array([(o.distance, o.azimuth, o.elevation) for o in observations], dtype=np.float64)
+    times = np.fromiter((o.time for o in observations), dtype=np.float64, count=k)
+    pix = np.fromiter((o.pixel_count for o in observations), dtype=np.int64, count=k)
+    cut = np.fromiter((o.cut for o in observations), dtype=np.int64, count=k)
+    sig = np.array([o.sigma_in_view for o in observations], dtype=np.float64).reshape(k, 3)
+    return ids, sph, times, pix, cut, sig
+
+
 class IconicMemory:
     """One agent's visual memory in the paper's sense: at most one observation per object.
 
@@ -430,21 +450,7 @@ class IconicMemory:
         k = len(observations)
         if k == 0:
             return np.zeros(0, dtype=np.int64)
-        if hasattr(observations, "sph"):  # ObservationTable: already arrays
-            tab: Any = observations
-            ids, sph, pix = tab.ids, tab.sph, tab.pixels
-            times = np.full(k, tab.time)
-            cut: Any = getattr(tab, "cut", None)
-            sig: Any = getattr(tab, "sigma", None)
-            if cut is None or sig is None:
-                cut, sig = np.zeros(k, dtype=np.int64), np.zeros((k, 3))
-        else:
-            ids = np.fromiter((o.object_id for o in observations), dtype=np.int64, count=k)
-            sph = np.array([(o.distance, o.azimuth, o.elevation) for o in observations], dtype=np.float64)
-            times = np.fromiter((o.time for o in observations), dtype=np.float64, count=k)
-            pix = np.fromiter((o.pixel_count for o in observations), dtype=np.int64, count=k)
-            cut = np.fromiter((o.cut for o in observations), dtype=np.int64, count=k)
-            sig = np.array([o.sigma_in_view for o in observations], dtype=np.float64).reshape(k, 3)
+        ids, sph, times, pix, cut, sig = observation_arrays(observations)
         ids = np.ascontiguousarray(ids, dtype=np.int64)
         items = self._items_of(ids)
         top = int(ids.max())

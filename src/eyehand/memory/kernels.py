@@ -77,19 +77,6 @@ def _apply_row(T, p0, p1, p2, out, r, one):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _sandwich_t(M, S, out):
-    """out = M.T @ S @ M summed as numpy's einsum("ki,nkl,lj->nij") sums one row."""
-    for i in range(3):
-        for j in range(3):
-            s = 0.0
-            for k in range(3):
-                a = M[k, i]
-                for m in range(3):
-                    s += a * S[k, m] * M[m, j]
-            out[i, j] = s
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
 def _sandwich(M, S, out):
     """out = M @ S @ M.T summed as numpy's einsum("ik,nkl,jl->nij") sums one row."""
     for i in range(3):
@@ -108,7 +95,7 @@ def _refine(M, P, S, z, var, ratio, extra, P_out, S_out, one, Sv):
     ``var * ratio < S_axis + extra`` the new estimate ``z`` and its variance replace the place
     ``P`` and that row and column of its covariance ``S``; the other components are kept.
     ``Sv`` (3, 3) is scratch; ``S_out`` may not be ``S``."""
-    _sandwich_t(M, S, Sv)
+    _sandwich(M.T, S, Sv)  # M.T @ S @ M, numpy's einsum("ki,nkl,lj->nij") order
     t0 = var[0] * ratio < Sv[0, 0] + extra
     t1 = var[1] * ratio < Sv[1, 1] + extra
     t2 = var[2] * ratio < Sv[2, 2] + extra
