@@ -204,6 +204,14 @@ def test_batched_fk_of_bodies_is_each_bodys_fk_bit_for_bit():
         want = forward_kinematics(m, Q[i], roots[i])
         assert np.array_equal(F[i], want)
         assert np.array_equal(E[i], eye2world(m, want))
+        r, l = want[m.segments["eye_r"]], want[m.segments["eye_l"]]  # the view frame's definition
+        assert np.array_equal(E[i, :3, 3], 0.5 * (r[:3, 3] + l[:3, 3]))
+        if i == 2:  # verging: the rotation nearest the mean of the two eyes' rotations
+            np.testing.assert_allclose(E[i, :3, :3] @ E[i, :3, :3].T, np.eye(3), atol=1e-12)
+            assert np.abs(E[i, :3, :3] - 0.5 * (r[:3, :3] + l[:3, :3])).max() < 0.02
+            assert not np.array_equal(E[i, :3, :3], r[:3, :3])
+        else:
+            assert np.array_equal(E[i, :3, :3], r[:3, :3])
     with pytest.raises(ValueError, match="Q"):
         forward_kinematics_bodies(
             m0.joint_parent, m0.joint_axis, np.stack([m.joint_origin for m in models]), Q[:, :-1], roots

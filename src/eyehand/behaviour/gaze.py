@@ -314,6 +314,20 @@ def _dir(az: float, el: float) -> np.ndarray:
     return np.array([c * math.sin(az), c * math.cos(az), math.sin(el)])
 
 
+_HEAD_POSE = None
+
+
+def _head_pose_kernel():
+    """The jitted chain walk (:mod:`eyehand.behaviour.gaze_kernel`), imported on first use so that
+    importing the behaviour package does not import numba."""
+    global _HEAD_POSE
+    if _HEAD_POSE is None:
+        from .gaze_kernel import head_pose_kernel
+
+        _HEAD_POSE = head_pose_kernel
+    return _HEAD_POSE
+
+
 class GazeController:
     """Thin state machine that turns eyes, neck and spine_yaw toward a target with human timing.
 
@@ -369,14 +383,10 @@ class GazeController:
         chain.reverse()
         if self._i_spine_yaw not in chain or self._i_neck_yaw not in chain:
             raise ValueError("the body model's head chain must contain spine_yaw and neck_yaw")
-        self._chain = tuple(chain)
         self._trunk_pos = chain.index(self._i_spine_yaw)  # the trunk is the parent frame of spine_yaw
         self._chain_arr = np.array(chain, dtype=np.int64)
         self._origins_arr = np.ascontiguousarray(model.joint_origin[chain], dtype=np.float64)
         self._axes_arr = np.ascontiguousarray(model.joint_axis[chain], dtype=np.float64)
-        from .gaze_kernel import head_pose_kernel  # numba: imported with the first controller, not the package
-
-        self._kernel = head_pose_kernel
         self._axis_spine_yaw = model.joint_axis[self._i_spine_yaw].copy()
         eye_r, eye_l = self._i_eye_yaw
         for j in (eye_r, eye_l):
@@ -487,7 +497,7 @@ class GazeController:
         One jitted walk of the chain (:mod:`eyehand.behaviour.gaze_kernel`): it runs every tick.
         """
         R_trunk, R_head, p = np.empty(9), np.empty(9), np.empty(3)
-        self._kernel(
+        _head_pose_kernel()(
             root2world, q, head, self._chain_arr, self._origins_arr, self._axes_arr, self._trunk_pos,
             self._i_spine_yaw, self._i_neck_yaw, self._i_neck_pitch, R_trunk, R_head, p,
         )  # fmt: skip

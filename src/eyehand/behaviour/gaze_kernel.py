@@ -12,6 +12,8 @@ import math
 import numba
 import numpy as np
 
+from ..body.kinematics import rodrigues_entries
+
 
 @numba.njit(cache=True, nogil=True)
 def head_pose_kernel(
@@ -55,13 +57,7 @@ def head_pose_kernel(
         px += r0 * ox + r1 * oy + r2 * oz
         py += r3 * ox + r4 * oy + r5 * oz
         pz += r6 * ox + r7 * oy + r8 * oz
-        ax, ay, az = axes[k, 0], axes[k, 1], axes[k, 2]
-        c = math.cos(a)
-        s = math.sin(a)
-        t = 1.0 - c
-        m0, m1, m2 = c + ax * ax * t, ax * ay * t - az * s, ax * az * t + ay * s
-        m3, m4, m5 = ay * ax * t + az * s, c + ay * ay * t, ay * az * t - ax * s
-        m6, m7, m8 = az * ax * t - ay * s, az * ay * t + ax * s, c + az * az * t
+        m0, m1, m2, m3, m4, m5, m6, m7, m8 = rodrigues_entries(axes[k], math.cos(a), math.sin(a))
         n0 = r0 * m0 + r1 * m3 + r2 * m6
         n1 = r0 * m1 + r1 * m4 + r2 * m7
         n2 = r0 * m2 + r1 * m5 + r2 * m8

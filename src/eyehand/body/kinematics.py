@@ -133,16 +133,8 @@ def eye2world(model: BodyModel, frames2world: np.ndarray) -> np.ndarray:
     The eyes are driven together by the gaze controller (same yaw and pitch, no vergence), so the
     mean rotation is either eye's rotation; position is the midpoint of the two eye centres.
     """
-    eye_r = frames2world[model.segments["eye_r"]]
-    eye_l = frames2world[model.segments["eye_l"]]
-    T = eye_r.copy()
-    T[:3, 3] = 0.5 * (eye_r[:3, 3] + eye_l[:3, 3])
-    if np.abs(eye_r[:3, :3] - eye_l[:3, :3]).max() > 1e-9:  # matrix entries: the eyes turn alike to roundoff
-        # vergence or unequal eye angles: average the rotations and re-orthonormalise
-        M = eye_r[:3, :3] + eye_l[:3, :3]
-        U, _, Vt = np.linalg.svd(M)
-        T[:3, :3] = U @ Vt
-    return T
+    segs = model.segments
+    return eye2world_bodies(segs["eye_r"], segs["eye_l"], frames2world[None])[0]
 
 
 def shoulder2world(model: BodyModel, frames2world: np.ndarray, side: Side) -> np.ndarray:

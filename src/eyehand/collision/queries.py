@@ -133,8 +133,9 @@ def capsule_clearance(p0, p1, radius, obstacles: Obstacles, *, cutoff=np.inf) ->
 
 def arm_clearance(model, side, shoulder2world, q7, obstacles: Obstacles) -> np.ndarray:
     """(3,) signed clearance of one arm's capsules (upper arm, forearm, hand) at posture ``q7``:
-    :func:`eyehand.collision.arm_capsules` and :func:`capsule_clearance` in one call, validated
-    once (the contact guard's test, run every tick of every moving arm)."""
+    :func:`eyehand.collision.arm_capsules` and :func:`capsule_clearance` in one call, without
+    re-checking the capsules ``arm_capsules`` made (the contact guard's test, every tick of every
+    moving arm)."""
     P0, P1, R = arm_capsules(model, side, shoulder2world, check_finite_array("q7", q7, (7,)))
     obs = check_obstacles(obstacles)
     out = np.empty(3)

@@ -213,7 +213,7 @@ class AgentState:
     half_widths: dict = field(default_factory=dict)  # object id -> half-width the agent's eye measured, m
     heights: dict = field(default_factory=dict)  # object id -> height the agent's eye measured, m
     orient_pending: Orient | None = None  # a sound's orienting response, waiting for its gaze onset
-    pose_due: tuple[float, float] | None = None  # (t, t_next): act() moved the joints, the world poses the body
+    pose_due: bool = False  # act() moved the joints this tick: the world poses the body, then posed()
     capture_until: float | None = None  # attention raised by a sound until then
     attention_before_capture: str | None = None
     next_footstep_at: float | None = None  # while walking: when the next foot strikes the floor
@@ -816,7 +816,7 @@ class Agent:
         if obs is None:
             self._other_hand_answer = (key, False)
             return False
-        table = st.percept.observations
+        table = percept.observations
         lut = self.world.hand_segment_lut()  # id -> is a hand segment of some body
         ids = np.asarray(table.ids, dtype=np.int64)
         mask = lut[np.minimum(ids, len(lut) - 1)] & (ids < len(lut))
@@ -909,19 +909,18 @@ class Agent:
         ):
             r.head_onset = float(plan.t_head_start)
             self._onset(OnsetKind.HEAD, r)
-        st.pose_due = (t, t_next)  # the world runs the FK of every moving body in one call, then posed()
+        st.pose_due = True  # the world runs the FK of every moving body in one call, then posed()
 
-    def posed(self, eye2world_now: np.ndarray | None = None) -> None:
-        """The rest of the act stage once this tick's frames are in ``frames2world`` (the world's
-        batched FK, or ``forward_kinematics`` here when called alone): the view frame (given, or
-        worked out), then the contact guard."""
+    def posed(self, t_next: float, eye2world_now: np.ndarray) -> None:
+        """The rest of the act stage once the world's batched FK wrote this tick's frames into
+        ``frames2world``: the view frame it worked out, then the contact guard (from the decision
+        time to ``t_next``)."""
         st = self.state
-        assert st.pose_due is not None  # act() moved the joints this tick
-        t, t_next = st.pose_due
-        st.pose_due = None
-        st.eye2world = eye2world(self.model, st.frames2world) if eye2world_now is None else eye2world_now
+        assert st.pose_due  # act() moved the joints this tick
+        st.pose_due = False
+        st.eye2world = eye2world_now
         if st.motor.arms:
-            self._guard_arms(t, t_next)
+            self._guard_arms(st.decided_at, t_next)
 
     def update_memory_frame(self) -> None:
         """Re-express the memory in the view frame the body moved to this tick."""

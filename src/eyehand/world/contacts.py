@@ -51,7 +51,7 @@ class WorldGeometry:
         self._geometry_version = -1
         self._all = Obstacles.empty()
         self._owner = np.zeros(0, dtype=object)  # agent name per obstacle, "" for objects
-        self._near_cache: dict[str, tuple] = {}  # agent -> (place, slots, shapes, ids, body?, built at)
+        self._near_cache: dict[str, tuple] = {}  # agent -> (place, slots, bounds, ids, body?, built at)
         self._all_posed: tuple | None = None  # (scene pose version, world2object (n, 4, 4), centres (n, 3))
         self._now = 0.0
 
@@ -100,18 +100,16 @@ class WorldGeometry:
         if hit is None or np.linalg.norm(hit[0] - p) > NEAR_SLACK_M or self._now - hit[5] > NEAR_REFRESH_S:
             d = np.linalg.norm(centre - p, axis=1) - allobs.bound
             idx = np.flatnonzero((d < NEAR_M + NEAR_SLACK_M + MOVING_SLACK_M) & (self._owner != agent_name))
-            hit = (p.copy(), idx, allobs.subset(idx), allobs.ids[idx], self._owner[idx] != "", self._now)
+            hit = (p.copy(), idx, allobs.bound[idx], allobs.ids[idx], self._owner[idx] != "", self._now)
             self._near_cache[agent_name] = hit
-        _, idx, cand, ids, is_body, _ = hit
-        if len(idx) == 0:
-            return cand
+        _, idx, bound, ids, is_body, _ = hit
         c = centre[idx]
-        keep = np.linalg.norm(c - p, axis=1) - cand.bound < NEAR_M
+        keep = np.linalg.norm(c - p, axis=1) - bound < NEAR_M
         if exclude_ids:
             for oid in exclude_ids:
                 keep &= ids != oid
         if known_ids is not None:
             known = known_ids if isinstance(known_ids, (set, frozenset)) else set(known_ids)
             keep &= is_body | np.array([i in known for i in ids.tolist()], dtype=bool)
-        k = np.flatnonzero(keep)
-        return cand.take(k, w2o[idx[k]], c[k])  # the kept candidates at the current poses
+        sel = idx[np.flatnonzero(keep)]
+        return allobs.take(sel, w2o[sel], centre[sel])  # the kept candidates at the current poses

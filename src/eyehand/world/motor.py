@@ -49,7 +49,7 @@ class Motor:
         self.goal_foveal = False  # the goal came from a foveal look (not the peripheral box centre)
         self.half_width = 0.0  # of the current target, m (for Fitts' law)
         self._chains: dict = {}
-        self._miss: tuple | None = None  # plan_miss: (arm plan, side, chest bytes, goal bytes, miss)
+        self._miss: tuple | None = None  # plan_miss: (arm plan, side, chest bytes, goal bytes, miss, params)
 
     # --- queries (the efference copy)
     def chain(self, side: Side):
@@ -282,10 +282,17 @@ class Motor:
         # asked every tick of a reach: the answer depends only on the plan, the chest frame and the goal
         chest, goal = frames2world[self.model.segments["chest"]].tobytes(), g.tobytes()
         last = self._miss
-        if last is not None and last[0] is arm and last[1] == side and last[2] == chest and last[3] == goal:
+        if (
+            last is not None
+            and last[0] is arm
+            and last[5] is self.params  # the palm point comes from them
+            and last[1] == side
+            and last[2] == chest
+            and last[3] == goal
+        ):
             return last[4]
         miss = float(np.linalg.norm(self.palm_in_world(arm.goal, side, frames2world) - g))
-        self._miss = (arm, side, chest, goal, miss)
+        self._miss = (arm, side, chest, goal, miss, self.params)
         return miss
 
     # --- the act stage

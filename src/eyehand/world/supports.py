@@ -22,7 +22,9 @@ REST_ROTATIONS_RAD = tuple(np.radians([20.0, 30.0, 10.0, 40.0, 0.0, 50.0, 60.0])
 ARM_SEGMENTS = {s: (f"upper_arm_{s}", f"forearm_{s}", f"hand_{s}") for s in ("r", "l")}
 
 
-_BOX_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # scene -> (ids, static, poses, boxes, removals)
+_BOX_CACHE: weakref.WeakKeyDictionary = (
+    weakref.WeakKeyDictionary()
+)  # scene -> (slots seen, static, poses, boxes, removals)
 
 
 def _boxes(scene) -> tuple[list, np.ndarray]:
@@ -36,7 +38,7 @@ def _boxes(scene) -> tuple[list, np.ndarray]:
     hit = _BOX_CACHE.get(scene)
     if hit is not None and hit[4] == scene.removal_count:
         # objects were only added since (a crowd seating its agents): look at the new slots alone
-        static = hit[1] + [(s, o) for s in range(len(hit[0]), len(ids)) if (o := scene.get(int(ids[s]))).owner is None]
+        static = hit[1] + [(s, o) for s in range(hit[0], len(ids)) if (o := scene.get(int(ids[s]))).owner is None]
     else:
         static = [(slot, obj) for slot, obj in enumerate(scene.objects) if obj.owner is None]
     slots = np.array([slot for slot, _ in static], dtype=np.int64)
@@ -49,7 +51,7 @@ def _boxes(scene) -> tuple[list, np.ndarray]:
             V = scene.world_vertices(obj.object_id)
             out.append((V.min(axis=0), V.max(axis=0), obj.name, V.mean(axis=0)))
         boxes = (out, np.array([b[3][:2] for b in out]).reshape(-1, 2))
-    _BOX_CACHE[scene] = (ids, static, poses, boxes, scene.removal_count)
+    _BOX_CACHE[scene] = (len(ids), static, poses, boxes, scene.removal_count)
     return boxes
 
 

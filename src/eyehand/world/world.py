@@ -126,7 +126,9 @@ class World:
         self._hand_ids_version = -1
         self._hand_lut, self._hand_lut_version = np.zeros(1, dtype=bool), -1
         self._agents: dict[str, Agent] = {}
-        self._topologies: dict[int, tuple] = {}  # id(body model) -> (model, topology key)
+        self._topologies: dict[
+            str, tuple
+        ] = {}  # agent -> its body's topology (bodies that differ only in size share it)
         self.scheduler = AttentionScheduler(self.dt)
         self._eyes = Eyes(renderer, camera)
         if threads is None:
@@ -402,9 +404,7 @@ class World:
         agent = Agent(self, name, memory=mem, rng=np.random.default_rng(child), **kwargs)
         for cap in agent.model.capsules:  # every segment name free before any is added
             seg = f"{name}/{cap.segment}"
-            try:
-                self.scene.by_name(seg)
-            except ValueError:
+            if not self._object_named_in_scene(seg):
                 continue
             raise ValueError(f"object name {seg!r} is taken: agent {name!r} needs it for a body segment")
         ids, frames = [], []
@@ -424,6 +424,7 @@ class World:
         agent.body_ids = np.asarray(ids, dtype=np.int64)
         agent.body_frames = np.asarray(frames, dtype=np.int64)
         self._agents[name] = agent
+        self._topologies[name] = (agent.model.joint_parent.tobytes(), agent.model.joint_axis.tobytes())
         self.scheduler.register(name, level)
         return agent
 
@@ -580,7 +581,7 @@ class World:
         t_next = t + self.dt
         for a in agents:
             a.act(t_next)
-        self._pose_moving([a for a in agents if a.state.pose_due is not None])
+        self._pose_moving([a for a in agents if a.state.pose_due], t_next)
         t2 = _clock()
         for a in agents:
             a.update_memory_frame()
@@ -598,13 +599,13 @@ class World:
             if f is not None:
                 f(self)
 
-    def _pose_moving(self, movers: list[Agent]) -> None:
+    def _pose_moving(self, movers: list[Agent], t_next: float) -> None:
         """Forward kinematics and view frames of this tick's moving bodies, one kernel call per
         body topology (the same arithmetic per body as ``forward_kinematics``), then each agent's
         contact guard (``Agent.posed``)."""
         groups: dict[tuple, list[Agent]] = {}
         for a in movers:
-            groups.setdefault(self._topology(a.model), []).append(a)
+            groups.setdefault(self._topologies[a.name], []).append(a)
         for group in groups.values():
             m = group[0].model
             F = forward_kinematics_bodies(
@@ -617,15 +618,7 @@ class World:
             E = eye2world_bodies(m.segments["eye_r"], m.segments["eye_l"], F)
             for i, a in enumerate(group):
                 a.state.frames2world[:] = F[i]
-                a.posed(E[i])
-
-    def _topology(self, model) -> tuple:
-        """A key shared by body models whose joints hang and turn alike (only their sizes differ)."""
-        key = self._topologies.get(id(model))
-        if key is None or key[0] is not model:
-            key = (model, (model.joint_parent.tobytes(), model.joint_axis.tobytes(), model.n_frames))
-            self._topologies[id(model)] = key
-        return key[1]
+                a.posed(t_next, E[i])
 
     def run(self, seconds: float, progress: Callable[[], None] | None = None) -> None:
         """Advance by ``seconds`` of simulated time (rounded to whole ticks)."""
