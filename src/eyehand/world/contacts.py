@@ -13,11 +13,13 @@ tick, when an agent first asks. An agent asks for the obstacles near it:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from ..collision import Obstacles, rigid_inverse
+from ..collision import Obstacles
 
 NEAR_M = 1.0  # obstacles whose bounding sphere comes this close to the shoulder are considered (arm + hand < 0.9 m)
 NEAR_SLACK_M = 0.3  # a cached candidate set holds while the shoulder stays this close to where it was built
@@ -42,6 +44,44 @@ class ContactEvent:
         return "contact"
 
 
+@numba.njit(cache=True, nogil=True)
+def pose_obstacles(poses, idx, local_centre, w2o, centre):
+    """Rows of ``w2o`` (k, 4, 4) and ``centre`` (k, 3): the inverse pose and the world bounding-sphere
+    centre of slots ``idx`` (the sums in the order of ``collision.rigid_inverse``'s and
+    ``Obstacles.with_poses``' einsums, so the values are the same)."""
+    for r in range(idx.shape[0]):
+        s = idx[r]
+        T = poses[s]
+        tx, ty, tz = T[0, 3], T[1, 3], T[2, 3]
+        cx, cy, cz = local_centre[s, 0], local_centre[s, 1], local_centre[s, 2]
+        for i in range(3):
+            centre[r, i] = (T[i, 0] * cx + T[i, 1] * cy + T[i, 2] * cz) + T[i, 3]
+            for j in range(3):
+                w2o[r, i, j] = T[j, i]
+            w2o[r, i, 3] = -(T[0, i] * tx + T[1, i] * ty + T[2, i] * tz)
+            w2o[r, 3, i] = 0.0
+        w2o[r, 3, 3] = 1.0
+
+
+@numba.njit(cache=True, nogil=True)
+def candidates_near(poses, local_centre, bound, owner, own, p, limit, out):
+    """Slots (ascending, into ``out``; returns how many) whose bounding sphere comes within
+    ``limit`` of ``p`` and whose owner code is not ``own``."""
+    n = 0
+    for s in range(bound.shape[0]):
+        if owner[s] == own:
+            continue
+        T = poses[s]
+        cx, cy, cz = local_centre[s, 0], local_centre[s, 1], local_centre[s, 2]
+        dx = T[0, 0] * cx + T[0, 1] * cy + T[0, 2] * cz + T[0, 3] - p[0]
+        dy = T[1, 0] * cx + T[1, 1] * cy + T[1, 2] * cz + T[1, 3] - p[1]
+        dz = T[2, 0] * cx + T[2, 1] * cy + T[2, 2] * cz + T[2, 3] - p[2]
+        if math.sqrt(dx * dx + dy * dy + dz * dz) - bound[s] < limit:
+            out[n] = s
+            n += 1
+    return n
+
+
 class WorldGeometry:
     """Packed obstacles of a scene, rebuilt on ``geometry_version``; each query re-poses only the
     candidates near the asking agent."""
@@ -50,9 +90,9 @@ class WorldGeometry:
         self.scene = scene
         self._geometry_version = -1
         self._all = Obstacles.empty()
-        self._owner = np.zeros(0, dtype=object)  # agent name per obstacle, "" for objects
+        self._owner = np.zeros(0, dtype=np.int64)  # per obstacle: its agent's code, 0 for objects
+        self._owner_codes: dict[str, int] = {"": 0}
         self._near_cache: dict[str, tuple] = {}  # agent -> (place, slots, bounds, ids, body?, built at)
-        self._all_posed: tuple | None = None  # (scene pose version, world2object (n, 4, 4), centres (n, 3))
         self._now = 0.0
 
     def tick(self, t: float) -> None:
@@ -64,23 +104,21 @@ class WorldGeometry:
         sc = self.scene
         if sc.geometry_version != self._geometry_version:
             self._all = Obstacles.from_scene(sc)  # slot order: obstacle i is the scene's slot i
-            self._owner = np.array([o.owner[0] if o.owner is not None else "" for o in sc.objects], dtype=object)
+            owners = [o.owner[0] if o.owner is not None else "" for o in sc.objects]
+            codes: dict[str, int] = {"": 0}
+            self._owner = np.array([codes.setdefault(n, len(codes)) for n in owners], dtype=np.int64)
+            self._owner_codes = codes
             self._geometry_version = sc.geometry_version
             self._near_cache.clear()
-            self._all_posed = None
         return self._all
 
-    def _posed_all(self) -> tuple[np.ndarray, np.ndarray]:
-        """Every obstacle's world-to-object transform and bounding-sphere centre at the scene's
-        current poses, computed once per pose change (as ``Obstacles.with_poses``, whose
-        arithmetic is per obstacle: a candidate's values are the same as re-posing it alone)."""
-        version = self.scene.pose_version
-        if self._all_posed is None or self._all_posed[0] != version:
-            T = self.scene.poses
-            allobs = self._all
-            centre = np.einsum("nij,nj->ni", T[:, :3, :3], allobs.local_centre) + T[:, :3, 3]
-            self._all_posed = (version, rigid_inverse(T), centre)
-        return self._all_posed[1], self._all_posed[2]
+    def _posed(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World-to-object transforms and bounding-sphere centres of obstacles ``idx`` at the
+        scene's current poses (the arithmetic of ``Obstacles.with_poses``, term for term)."""
+        w2o = np.empty((len(idx), 4, 4))
+        centre = np.empty((len(idx), 3))
+        pose_obstacles(self.scene.poses, idx, self._all.local_centre, w2o, centre)
+        return w2o, centre
 
     def near(self, p_in_world, agent_name: str, *, known_ids=None, exclude_ids=()) -> Obstacles:
         """Obstacles within ``NEAR_M`` of ``p_in_world`` that are not ``agent_name``'s own body nor in
@@ -90,20 +128,22 @@ class WorldGeometry:
         The candidates near a place are kept per agent until the geometry changes, the place moves
         by more than ``NEAR_SLACK_M`` (a seated agent's shoulder stays put) or ``NEAR_REFRESH_S``
         pass, with room (``MOVING_SLACK_M``) for the objects that move in the meantime (other
-        bodies, a carried glass); only they are re-posed."""
+        bodies, a carried glass); only they are re-posed, at each query."""
         allobs = self._refresh()
         if len(allobs) == 0:
             return allobs
         p = np.asarray(p_in_world, dtype=float)
-        w2o, centre = self._posed_all()
         hit = self._near_cache.get(agent_name)
         if hit is None or np.linalg.norm(hit[0] - p) > NEAR_SLACK_M or self._now - hit[5] > NEAR_REFRESH_S:
-            d = np.linalg.norm(centre - p, axis=1) - allobs.bound
-            idx = np.flatnonzero((d < NEAR_M + NEAR_SLACK_M + MOVING_SLACK_M) & (self._owner != agent_name))
-            hit = (p.copy(), idx, allobs.bound[idx], allobs.ids[idx], self._owner[idx] != "", self._now)
+            own = self._owner_codes.get(agent_name, -1)
+            out = np.empty(len(allobs), dtype=np.int64)
+            limit = NEAR_M + NEAR_SLACK_M + MOVING_SLACK_M
+            n = candidates_near(self.scene.poses, allobs.local_centre, allobs.bound, self._owner, own, p, limit, out)
+            idx = out[:n].copy()
+            hit = (p.copy(), idx, allobs.bound[idx], allobs.ids[idx], self._owner[idx] != 0, self._now)
             self._near_cache[agent_name] = hit
         _, idx, bound, ids, is_body, _ = hit
-        c = centre[idx]
+        w2o, c = self._posed(idx)
         keep = np.linalg.norm(c - p, axis=1) - bound < NEAR_M
         if exclude_ids:
             for oid in exclude_ids:
@@ -111,5 +151,5 @@ class WorldGeometry:
         if known_ids is not None:
             known = known_ids if isinstance(known_ids, (set, frozenset)) else set(known_ids)
             keep &= is_body | np.array([i in known for i in ids.tolist()], dtype=bool)
-        sel = idx[np.flatnonzero(keep)]
-        return allobs.take(sel, w2o[sel], centre[sel])  # the kept candidates at the current poses
+        k = np.flatnonzero(keep)
+        return allobs.take(idx[k], w2o[k], c[k])  # the kept candidates at the current poses

@@ -8,11 +8,39 @@ before and during a reach (covert attention: it need not be the line of sight).
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ..vision import Camera, Scanner, make_renderer, perceive
 
 INSPECT_FOV_DEG = 20.0
+OCCLUDER_MARGIN_M = 0.005  # a neighbour pixel this much nearer than the object's pixel cuts its silhouette
+
+
+@numba.njit(cache=True, nogil=True)
+def silhouette_cut(ids, depth, object_id, margin):
+    """``(n, occluded)``: the pixels of ``object_id`` in an id image, and whether a 4-neighbour of
+    one of them shows something else (not background) nearer by more than ``margin`` (float32
+    arithmetic, as the depth image)."""
+    H, W = ids.shape
+    n = 0
+    occluded = False
+    for j in range(H):
+        for i in range(W):
+            k = ids[j, i]
+            if k == object_id:
+                n += 1
+            elif k != 0 and not occluded:
+                d = depth[j, i]
+                if i + 1 < W and ids[j, i + 1] == object_id and d < depth[j, i + 1] - margin:
+                    occluded = True
+                elif i > 0 and ids[j, i - 1] == object_id and d < depth[j, i - 1] - margin:
+                    occluded = True
+                elif j + 1 < H and ids[j + 1, i] == object_id and d < depth[j + 1, i] - margin:
+                    occluded = True
+                elif j > 0 and ids[j - 1, i] == object_id and d < depth[j - 1, i] - margin:
+                    occluded = True
+    return n, occluded
 
 
 class Eyes:
@@ -37,26 +65,10 @@ class Eyes:
         is biased.
         """
         ids, depth = self.inspect_renderer.render(scene, look2world, exclude_ids)
-        mask = ids == object_id
-        jj, ii = np.nonzero(mask)
-        if jj.size < 3:
+        n, occluded = silhouette_cut(ids, depth, np.int32(object_id), np.float32(OCCLUDER_MARGIN_M))
+        if n < 3:
             return None, False
-        nearer = (ids != object_id) & (ids != 0)
-        occluded = False
-        for dj, di in ((0, 1), (0, -1), (1, 0), (-1, 0)):
-            m2 = np.zeros_like(mask)
-            n2 = np.zeros_like(mask)
-            src = (slice(max(dj, 0), mask.shape[0] + min(dj, 0)), slice(max(di, 0), mask.shape[1] + min(di, 0)))
-            dst = (slice(max(-dj, 0), mask.shape[0] + min(-dj, 0)), slice(max(-di, 0), mask.shape[1] + min(-di, 0)))
-            m2[dst] = mask[src]
-            n2[dst] = depth[src]
-            edge = m2 & nearer  # a neighbour of an object pixel shows something else
-            if np.any(edge):
-                dn = np.zeros(depth.shape, dtype=np.float32)
-                dn[dst] = depth[src]
-                if np.any(depth[edge] < dn[edge] - 0.005):
-                    occluded = True
-                    break
+        jj, ii = np.nonzero(ids == object_id)
         cam = self.inspect_camera
         P_view = cam.unproject(ii + 0.5, jj + 0.5, depth[jj, ii].astype(np.float64))
         return P_view @ look2world[:3, :3].T + look2world[:3, 3], occluded
