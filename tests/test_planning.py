@@ -108,6 +108,29 @@ def test_swivel_keeps_the_hand(arm):
         assert np.all(q >= c.lower) and np.all(q <= c.upper)
 
 
+def test_swivel_goals_name_the_angles_they_kept(arm):
+    """Each kept angle's posture is that angle's own swivel goal, bit for bit, and the angles left
+    out have none (seeded goals spread over the reachable space, so some angles leave the limits)."""
+    from eyehand.planning.swivel import swivel_goals_with_angles
+
+    m, sh, q0, qg = arm
+    c = m.arm_chain("right")
+    rng = np.random.default_rng(4)
+    angles = np.radians([-80, -60, -40, -20, 20, 40, 60, 80])
+    n_dropped = 0
+    for _ in range(40):
+        q = c.lower + rng.uniform(0.1, 0.9, 7) * (c.upper - c.lower)
+        S, kept = swivel_goals_with_angles(m, "right", q, angles)
+        assert len(S) == len(kept)
+        one_by_one = [(float(a), swivel_goals(m, "right", q, [a])) for a in angles]
+        assert kept == [a for a, r in one_by_one if len(r)]
+        for row, (a, r) in zip(S, [(a, r) for a, r in one_by_one if len(r)]):
+            assert np.array_equal(row, r[0])
+        assert np.array_equal(S, swivel_goals(m, "right", q, angles))
+        n_dropped += len(angles) - len(kept)
+    assert n_dropped > 0
+
+
 def test_bad_input(arm):
     m, sh, q0, qg = arm
     with pytest.raises(ValueError, match="clearance_m"):

@@ -35,7 +35,7 @@ from .kernel import (
 )
 from .params import PlannerParams
 from .sampling import GRID, lever_arms
-from .swivel import swivel_goals
+from .swivel import swivel_goals_with_angles
 
 STATUSES = ("straight", "via", "goal_in_collision", "no_path")
 MANY_OBSTACLES = 32  # above this many, those out of the arm's reach are dropped first
@@ -443,8 +443,7 @@ def _plan_once(model, side, sh2w, q0, qg_req, obstacles, p, v0, a0, T, lo, hi, d
     # 2. the swivelled goals: straight movements, then bounces
     angles = np.asarray(p.swivel_angles)
     if len(angles) and not out_of_budget():
-        S_ = swivel_goals(model, side, qg_req, angles)
-        kept = _kept_angles(model, side, qg_req, angles, S_)
+        S_, kept = swivel_goals_with_angles(model, side, qg_req, angles)
         if len(S_):
             Q0, Q1, CS = pb.end_clearances(S_)
             for qs, ang, cs, s0, s1 in zip(S_, kept, CS, Q0, Q1):
@@ -581,18 +580,6 @@ def _bounce(pb: _Problem, p: PlannerParams, q0, goal, b, a, share, out_of_budget
         else:
             stalled += 1
     return None
-
-
-def _kept_angles(model, side, q, angles, S) -> list[float]:
-    """Which of ``angles`` produced the rows of ``S`` (swivel_goals keeps their order)."""
-    if len(S) == len(angles):
-        return [float(a) for a in angles]
-    out = []
-    for a in angles:
-        r = swivel_goals(model, side, q, [a])
-        if len(r):
-            out.append(float(a))
-    return out
 
 
 class RequirementChecker:

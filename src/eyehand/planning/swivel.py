@@ -48,6 +48,11 @@ def _wrap(x: float) -> float:
 
 
 def swivel_goals(model: BodyModel, side: Side, q_goal, angles) -> np.ndarray:
+    """Goal postures with the elbow swivelled by ``angles``; see :func:`swivel_goals_with_angles`."""
+    return swivel_goals_with_angles(model, side, q_goal, angles)[0]
+
+
+def swivel_goals_with_angles(model: BodyModel, side: Side, q_goal, angles) -> tuple[np.ndarray, list[float]]:
     """Goal postures with the elbow swivelled by ``angles`` (rad) and the hand frame unchanged.
 
     Parameters
@@ -62,9 +67,9 @@ def swivel_goals(model: BodyModel, side: Side, q_goal, angles) -> np.ndarray:
 
     Returns
     -------
-    (m, 7) float64 array, m <= n: the postures of the angles whose posture is inside the joint
-    limits, in the order of ``angles``. Each has the wrist position and the hand orientation of
-    ``q_goal`` (to roundoff), so the palm point too.
+    ``(postures, kept)``: (m, 7) float64 array, m <= n: the postures of the angles whose posture
+    is inside the joint limits, in the order of ``angles``; each has the wrist position and the
+    hand orientation of ``q_goal`` (to roundoff), so the palm point too. ``kept``: those m angles.
     """
     if not isinstance(model, BodyModel):
         raise TypeError(f"model must be an eyehand BodyModel, got {model!r}")
@@ -78,7 +83,7 @@ def swivel_goals(model: BodyModel, side: Side, q_goal, angles) -> np.ndarray:
     wrist = F[6][:3, 3]  # the frame after pronation: its origin is the wrist
     n = np.linalg.norm(wrist)
     if n < 1e-9:
-        return np.empty((0, 7))
+        return np.empty((0, 7)), []
     axis = wrist / n
     R_upper = F[3][:3, :3]  # after the three shoulder joints
     R_hand = F[7][:3, :3]
@@ -88,7 +93,8 @@ def swivel_goals(model: BodyModel, side: Side, q_goal, angles) -> np.ndarray:
     s0, s1, s2, _, s4, s5, s6 = sg.tolist()
     q0, q1, q2, _, q4, q5, q6 = q.tolist()
     out = []
-    for phi in ang:
+    kept = []
+    for phi in ang.tolist():
         R_sw = rot_axis_angle(axis, phi)
         Ru = R_sw @ R_upper
         best = None  # (distance from q_goal's joints, angles): plain floats, the same tests as arrays
@@ -111,6 +117,7 @@ def swivel_goals(model: BodyModel, side: Side, q_goal, angles) -> np.ndarray:
         if best_w is None:
             continue
         out.append((*best[1], q[3], *best_w[1]))
+        kept.append(phi)
     if not out:
-        return np.empty((0, 7))
-    return np.clip(np.array(out, dtype=np.float64), lo, hi)
+        return np.empty((0, 7)), []
+    return np.clip(np.array(out, dtype=np.float64), lo, hi), kept
