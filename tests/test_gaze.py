@@ -317,3 +317,25 @@ def test_line_of_sight_matches_full_body_fk_mid_shift(body):
 def test_bad_input_raises_value_error_naming_the_value(body, call, name):
     with pytest.raises(ValueError, match=name):
         call(GazeController(body))
+
+
+def test_settled_is_the_phase_idle_or_fixating(body):
+    """``settled`` (worked out without the phase enum) agrees with ``phase`` over seeded shifts
+    requested at random times, some before the last one has landed."""
+    rng = np.random.default_rng(8)
+    q = posture(body, "seated")
+    root = place(body, [0.0, 0.0], 0.0, "seated")
+    g = GazeController(body)
+    assert g.settled == (g.phase in (GazePhase.IDLE, GazePhase.FIXATING))  # before any update
+    t = 0.0
+    q = g.update(t, q, root)
+    seen = set()
+    for _ in range(600):
+        if rng.random() < 0.03:
+            p = np.array([rng.uniform(-1, 1), rng.uniform(0.3, 1.5), rng.uniform(0.2, 1.6)])
+            g.look_at_point(p, t)
+        t += float(rng.choice([0.001, 0.01, 0.03]))
+        q = g.update(t, q)
+        seen.add(g.phase)
+        assert g.settled == (g.phase in (GazePhase.IDLE, GazePhase.FIXATING)), (t, g.phase)
+    assert {GazePhase.LATENT, GazePhase.SACCADE, GazePhase.FIXATING} <= seen

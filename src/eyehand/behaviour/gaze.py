@@ -470,8 +470,14 @@ class GazeController:
 
     @property
     def settled(self) -> bool:
-        """No request waiting and the last shift complete at the last update."""
-        return self.phase in (GazePhase.IDLE, GazePhase.FIXATING)
+        """No request waiting and the last shift complete at the last update (``phase`` IDLE or
+        FIXATING, worked out without the enum: asked for every agent every tick)."""
+        if self._pending is not None:
+            return False  # LATENT, SACCADE or HEAD
+        act = self._active
+        if act is None:
+            return True  # IDLE
+        return self._t_last is not None and self._t_last >= act.plan.t_end  # FIXATING
 
     @property
     def gaze_direction(self) -> np.ndarray:
