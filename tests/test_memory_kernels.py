@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from eyehand.memory import IconicMemory, LayeredMemory, iconic
-from eyehand.memory.events import EventKind
+from eyehand.memory import IconicMemory, LayeredMemory, Retention, iconic
+from eyehand.memory.events import EventKind, EventLog, LazyEvents, MemoryEvent
 from eyehand.transforms import apply, cartesian_from_spherical, invert
 from eyehand.validate import check_rigid_transform
 from eyehand.vision.observation import Observation
@@ -518,3 +518,72 @@ def test_leaving_iconic_kernel_matches_numpy_exactly(seed):
         assert not set(ids[got].tolist()) & outside  # only rows still in the layer leave it
         n_left += len(got)
     assert n_left > 100
+
+
+def _segment(oid: int) -> bool:
+    return _bodies(oid) is not None
+
+
+@pytest.mark.parametrize("layered", [False, True])
+@pytest.mark.parametrize("seed", range(6))
+def test_muted_segment_events_same_returned_events_and_a_late_subscriber_gets_all(seed, layered):
+    """A log whose sink drops segment events (``drops_segments``): the memory does not send them
+    (the sink gets the others, in order), ``observe`` still returns every event, equal and in the
+    same order as a memory whose log keeps all; a subscriber added half way gets every event from
+    then on, and the stores stay the same."""
+    sent: list = []
+    log = EventLog(sink=sent.append, keep=False)
+    log.drops_segments = True
+    if layered:
+        kw = dict(agent="me", bodies=_bodies, iconic=Retention(0.5, 8), stm=Retention(2.0, 2), ltm=Retention(5.0, 4))
+        new, ref = LayeredMemory(events=log, **kw), LayeredMemory(**kw)
+    else:
+        kw = dict(agent="me", bodies=_bodies, moved_min_distance=0.05, max_age=0.5, capacity=8)
+        new, ref = IconicMemory(events=log, **kw), IconicMemory(**kw)
+    looks = _looks(seed)
+    heard: list = []
+    lazy = 0
+    muted = 0
+    for i, (t, moves, obs, view) in enumerate(looks):
+        if i == len(looks) // 2:
+            new.subscribe(heard.append)
+        for m in (new, ref):
+            for old_pose, new_pose in zip(moves[:-1], moves[1:]):
+                m.on_view_moved(old_pose, new_pose)
+        del sent[:]
+        n_ref = len(ref.events)
+        e1 = new.observe(obs, t, eye2world=moves[-1], view=view)
+        e2 = ref.observe(obs, t, eye2world=moves[-1], view=view)
+        lazy += isinstance(e1, LazyEvents)
+        assert len(e1) == len(e2) and bool(e1) == bool(e2)
+        assert list(e1) == e2 and _key(e1) == _key(e2)
+        everything = list(ref.events)[n_ref:]  # what a keeping log got at this look
+        assert everything == e2
+        if i < len(looks) // 2:
+            assert sent == [e for e in everything if not _segment(e.object_id)]
+            muted += len(everything) - len(sent)
+        else:
+            assert sent == everything
+        _assert_same(new.store if layered else new, ref.store if layered else ref)
+    assert heard == list(ref.events)[-len(heard) :] and len(heard) > 20
+    assert lazy > 3 and muted > 20
+    kinds = {e.kind for e in ref.events if _segment(e.object_id)}
+    assert {EventKind.FIRST_SEEN, EventKind.LOST} <= kinds
+
+
+def test_lazy_events_acts_as_the_list():
+    made = [MemoryEvent(1.0, EventKind.LOST, 3), MemoryEvent(1.0, EventKind.FIRST_SEEN, 5)]
+    calls = []
+
+    def make():
+        calls.append(1)
+        return list(made)
+
+    z = LazyEvents(2, make)
+    assert len(z) == 2 and bool(z) and not calls  # no events made for len / truth
+    assert z == made and z[1] == made[1] and list(z) == made and calls == [1]
+    extra = [MemoryEvent(2.0, EventKind.MOVED, 7, displacement=0.3)]
+    assert z + extra == made + extra and extra + z == extra + made and len(z + extra) == 3
+    assert list(reversed(z)) == made[::-1] and z.index(made[1]) == 1 and made[0] in z
+    with pytest.raises(TypeError):
+        hash(z)

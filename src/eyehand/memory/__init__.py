@@ -18,7 +18,7 @@ from .base import (
     check_object_id,
     observations_from_points,
 )
-from .events import EventKind, EventLog, MemoryEvent
+from .events import EventKind, EventLog, LazyEvents, MemoryEvent
 from .iconic import IconicMemory
 from .layered import LayeredMemory, LayerEntry, PromotionRules, Retention
 from .uncertainty import PositionUncertainty, covariance_along, sample_along
@@ -28,6 +28,7 @@ __all__ = [
     "EventKind",
     "EventLog",
     "IconicMemory",
+    "LazyEvents",
     "LayerEntry",
     "LayeredMemory",
     "MemoryEvent",

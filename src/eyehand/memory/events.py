@@ -6,7 +6,7 @@ callables) and forwards every event to an optional telemetry sink (the world loo
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable, Iterable
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -90,6 +90,15 @@ class EventLog:
         Every event is forwarded to it, in order (the world loop passes its recorder).
     keep : bool
         Keep the events in :attr:`events` (default True). Turn off for long runs with a sink.
+
+    Attributes
+    ----------
+    drops_segments : bool
+        Set by whoever owns the sink when the sink throws away the events about body segments (the
+        world's sink does while no world listener hears events). While it is set and nothing else
+        could see such an event (not kept, no subscriber, no subclass ``emit``),
+        :meth:`segments_wanted` is False and a memory neither builds nor sends them (its
+        ``observe`` then returns a :class:`LazyEvents`, which builds them only when read).
     """
 
     def __init__(self, sink=None, keep: bool = True) -> None:
@@ -107,6 +116,11 @@ class EventLog:
         self.keep = bool(keep)
         self.events: list[MemoryEvent] = []
         self._subscribers: list[tuple[Subscriber, frozenset[EventKind] | None]] = []
+        self.drops_segments = False
+
+    def segments_wanted(self) -> bool:
+        """Could anyone see an event about a body segment sent here? (See :attr:`drops_segments`.)"""
+        return not self.drops_segments or self.keep or bool(self._subscribers) or type(self).emit is not EventLog.emit
 
     def subscribe(self, callback: Subscriber, kinds: Iterable[EventKind | str] | None = None) -> Callable[[], None]:
         """Call ``callback(event)`` for every event (or only those of ``kinds``).
@@ -171,3 +185,54 @@ class EventLog:
 
     def __iter__(self):
         return iter(self.events)
+
+
+class LazyEvents(Sequence):
+    """A look's events, in order, where some are built only when read.
+
+    What ``observe`` returns while its :class:`EventLog` wants no body-segment events
+    (:meth:`EventLog.segments_wanted` False): the same events, equal field for field and in the same
+    order as the list it returns otherwise, but those about segments are made on first access
+    (``len`` and truth need none). The events sent to the log are the same objects as here.
+    ``+`` with a list or another sequence gives another ``LazyEvents``.
+    """
+
+    __slots__ = ("_n", "_make", "_made")
+
+    def __init__(self, n: int, make: Callable[[], list[MemoryEvent]]) -> None:
+        self._n = n
+        self._make: Callable[[], list[MemoryEvent]] | None = make
+        self._made: list[MemoryEvent] | None = None
+
+    def _list(self) -> list[MemoryEvent]:
+        if self._made is None:
+            assert self._make is not None
+            self._made, self._make = self._make(), None
+        return self._made
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, i):  # type: ignore[override]
+        return self._list()[i]
+
+    def __iter__(self):
+        return iter(self._list())
+
+    def __eq__(self, other) -> bool:
+        if isinstance(other, (list, tuple, LazyEvents)):
+            return self._list() == list(other)
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]  # unhashable, as a list
+
+    def __add__(self, other) -> LazyEvents:
+        tail = list(other)
+        return LazyEvents(self._n + len(tail), lambda: self._list() + tail)
+
+    def __radd__(self, other) -> LazyEvents:
+        head = list(other)
+        return LazyEvents(len(head) + self._n, lambda: head + self._list())
+
+    def __repr__(self) -> str:
+        return f"LazyEvents({self._list()!r})"

@@ -45,7 +45,7 @@ from .base import (
     is_vision_percept,
     unpack_percept,
 )
-from .events import KIND_ORDER, EventKind, EventLog, MemoryEvent
+from .events import KIND_ORDER, EventKind, EventLog, LazyEvents, MemoryEvent
 from .uncertainty import PositionUncertainty, covariance_along, sample_along
 
 _FRAMES = ("view", "world", "shoulder", "anchor")
@@ -89,6 +89,23 @@ _O_FIRST, _O_AGAIN, _O_MOVED, _O_PARTIAL, _O_LOST, _O_OCCL, _O_ABSENT, _O_FORGOT
     KIND_ORDER[k] for k in (_FIRST, _AGAIN, _MOVED, _PARTIAL, _LOST, _OCCL, _ABSENT, _FORGOT)
 )
 _KEY = itemgetter(0)
+# The fast path gathers a look's events as flag arrays (_Flags) and makes them in one kernel call.
+_KIND_OF_ORDER = tuple(EventKind)  # KIND_ORDER code -> kind
+_BIT_ORDER = np.array(
+    [KIND_ORDER[k] for k in (_FIRST, _AGAIN, _MOVED, _PARTIAL, _LOST, _OCCL, _ABSENT, _FORGOT)], dtype=np.int64
+)  # flag bit 1 << b -> its kind's KIND_ORDER
+_NO_I = np.zeros(0, dtype=np.int64)
+_NO_F = np.zeros(0, dtype=np.float64)
+
+
+class _Flags:
+    """One part of a look's pending events: per row, flag bits (``kernels.F_*``) and the id (and for
+    the seen rows the displacement of ``moved``)."""
+
+    __slots__ = ("part", "flags", "ids", "disp")
+
+    def __init__(self, part: int, flags: np.ndarray, ids: np.ndarray, disp: np.ndarray | None = None) -> None:
+        self.part, self.flags, self.ids, self.disp = part, flags, ids, disp
 
 
 def check_time(name: str, value) -> float:
@@ -192,6 +209,8 @@ class IconicMemory:
             raise ValueError(f"bodies must be a callable id -> (owner, item_id) | None, or None, got {bodies!r}")
         self._bodies = bodies
         self._item_lut = np.zeros(64, dtype=np.int64)  # id -> item id; 0 unresolved, _OWN own body
+        self._seg_lut = np.zeros(64, dtype=np.int8)  # id -> 1 for a body segment (once resolved)
+        self._moved: np.ndarray = _NO_I  # ids of the last look's moved events, ascending
         self.layer_of: Callable[[int], str] = lambda oid: "iconic"  # a layered memory names its layers
         if events is not None and sink is not None:
             raise ValueError("give either events (an EventLog) or sink, not both")
@@ -369,22 +388,71 @@ class IconicMemory:
         self._forget_by_limits(t, events)
         return self._deliver(t, events)
 
-    def _deliver(self, t: float, pending: list) -> list[MemoryEvent]:
-        """Make the gathered events (``_STRIDE`` tuples, or MemoryEvents a subclass appended), in
+    def _gathered(self, pending: list, mute: bool):
+        """The flag arrays of ``pending`` (its ``_Flags`` parts) in delivery order: ``gather_events``."""
+        parts: list = [(_NO_I, _NO_I, _NO_F), (_NO_I, _NO_I, _NO_F), (_NO_I, _NO_I, _NO_F)]
+        for p in pending:
+            if type(p) is _Flags:
+                parts[p.part] = (p.flags, p.ids, _NO_F if p.disp is None else p.disp)
+        (f0, i0, d0), (f1, i1, _), (f2, i2, _) = parts
+        return _k.gather_events(f0, i0, d0, f1, i1, f2, i2, _BIT_ORDER, self._seg_lut, mute)
+
+    def _deliver(self, t: float, pending: list) -> list[MemoryEvent] | LazyEvents:
+        """Make the gathered events (``_Flags`` parts, or MemoryEvents a subclass appended), in
         delivery order (by id, then kind; ties in the order gathered), send them to
-        :attr:`events` and return them."""
+        :attr:`events` and return them.
+
+        With no ready events (the usual case) one kernel call orders them, and while the log wants
+        no segment events (``EventLog.segments_wanted``) those are neither made nor sent: the
+        returned :class:`LazyEvents` makes them when read."""
         if not pending:
+            self._moved = _NO_I
             return []
-        for i, p in enumerate(pending):
-            if type(p) is not tuple:  # a ready event
-                pending[i] = (p.object_id * _STRIDE + KIND_ORDER[p.kind], None, p, None, None)
-        pending.sort(key=_KEY)
         lay = self.layer_of
         agent = self.agent
+        if all(type(p) is _Flags for p in pending):
+            mute = not self.events.segments_wanted()
+            kinds, ids, disp, keep = self._gathered(pending, mute)
+            self._moved = ids[kinds == _O_MOVED]
+            m = len(kinds)
+            if m == 0:
+                return []
+            K = _KIND_OF_ORDER
+            rows = np.nonzero(keep)[0] if mute else None
+            kl, il, dl = (kinds, ids, disp) if rows is None else (kinds[rows], ids[rows], disp[rows])
+            sent = [
+                MemoryEvent(
+                    t,
+                    K[k],
+                    oid,
+                    agent,
+                    "iconic" if k == _O_FORGOT else lay(oid),
+                    d if k == _O_MOVED else None,
+                )
+                for k, oid, d in zip(kl.tolist(), il.tolist(), dl.tolist())
+            ]
+            self.events.emit_all(sent)
+            if rows is None or len(rows) == m:
+                return sent
+            # the rest now (their layers as at this look), the events only when read
+            later = [
+                (k, oid, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None)
+                for k, oid, d, kept in zip(kinds.tolist(), ids.tolist(), disp.tolist(), keep.tolist())
+                if not kept
+            ]
+            return LazyEvents(m, lambda: _merge_events(t, agent, keep.tolist(), sent, later))
+        flat: list = []  # a subclass's ready events among them: sort everything as tuples
+        for p in pending:
+            if type(p) is _Flags:
+                flat.extend(_expand(p))
+            else:
+                flat.append((p.object_id * _STRIDE + KIND_ORDER[p.kind], None, p, None, None))
+        flat.sort(key=_KEY)
         out = [
             MemoryEvent(t, kind, oid, agent, lay(oid) if layer is None else layer, d) if kind is not None else oid
-            for _, kind, oid, d, layer in pending
+            for _, kind, oid, d, layer in flat
         ]
+        self._moved = np.array([e.object_id for e in out if e.kind is _MOVED], dtype=np.int64)
         self.events.emit_all(out)
         return out
 
@@ -416,9 +484,13 @@ class IconicMemory:
         agent's own body); the lookup is asked once per id."""
         top = int(ids.max())
         if top >= len(self._item_lut):
-            lut = np.zeros(max(2 * len(self._item_lut), top + 1), dtype=np.int64)
+            size = max(2 * len(self._item_lut), top + 1)
+            lut = np.zeros(size, dtype=np.int64)
             lut[: len(self._item_lut)] = self._item_lut
             self._item_lut = lut
+            seg = np.zeros(max(size, len(self._seg_lut)), dtype=np.int8)
+            seg[: len(self._seg_lut)] = self._seg_lut
+            self._seg_lut = seg
         items = self._item_lut[ids]
         unknown = items == 0
         if unknown.any():
@@ -429,6 +501,13 @@ class IconicMemory:
                 else:
                     owner, item = b
                     item = _OWN if (self.agent is not None and owner == self.agent) else check_object_id(item)
+                    self._seg_lut[oid] = 1
+                    if item != _OWN:  # the id standing for a body: its events are a body's too
+                        if item >= len(self._seg_lut):
+                            seg = np.zeros(max(2 * len(self._seg_lut), item + 1), dtype=np.int8)
+                            seg[: len(self._seg_lut)] = self._seg_lut
+                            self._seg_lut = seg
+                        self._seg_lut[item] = 1
                 self._item_lut[oid] = item
             items = self._item_lut[ids]
         return items
@@ -440,6 +519,20 @@ class IconicMemory:
         if oid < len(lut) and lut[oid] != 0:  # asked before
             return int(lut[oid])
         return int(self._items_of(np.array([oid], dtype=np.int64))[0])
+
+    @property
+    def moved_ids(self) -> np.ndarray:
+        """(m,) int64, ascending: the ids with a ``moved`` event at the last look."""
+        return _read_only(self._moved)
+
+    def observed(self, events: list[MemoryEvent]) -> list[MemoryEvent]:
+        """``events`` less those about body segments while :attr:`events` wants none
+        (``EventLog.segments_wanted``): what a caller that made them should send."""
+        if not events or self.events.segments_wanted():
+            return events
+        seg = self._seg_lut
+        n = len(seg)
+        return [e for e in events if not (e.object_id < n and seg[e.object_id])]
 
     def is_body(self, object_id: int) -> bool:
         """Is ``object_id`` a segment of a body (another agent's; the own body is never held)?"""
@@ -502,19 +595,7 @@ class IconicMemory:
         )
         if self._n > n0:
             self._row.update(zip(self._ids[n0 : self._n].tolist(), range(n0, self._n)))
-        news = np.nonzero(flags)[0]
-        if len(news):
-            add = events.append
-            for f, oid, d in zip(flags[news].tolist(), ids[news].tolist(), disp[news].tolist()):
-                key = oid * _STRIDE
-                if f & _k.F_FIRST:
-                    add((key + _O_FIRST, _FIRST, oid, None, None))
-                if f & _k.F_AGAIN:
-                    add((key + _O_AGAIN, _AGAIN, oid, None, None))
-                if f & _k.F_MOVED:
-                    add((key + _O_MOVED, _MOVED, oid, d, None))
-                if f & _k.F_PARTIAL:
-                    add((key + _O_PARTIAL, _PARTIAL, oid, None, None))
+        events.append(_Flags(0, flags, ids, disp))
         return rows[rows >= 0]
 
     def _classify_unseen(self, seen_rows: np.ndarray, t: float, view: ViewQuery | None, events: list) -> None:
@@ -541,17 +622,7 @@ class IconicMemory:
                 covered[in_view] = _batched(view, "places_covered", "place_covered", P[in_view])
         flags = np.empty(len(r), dtype=np.int64)
         _k.classify_unseen(r, in_view, covered, view is not None, self._status, self._pix, MIN_ABSENT_PIXELS, flags)
-        news = np.nonzero(flags)[0]
-        if len(news):
-            add = events.append
-            for f, oid in zip(flags[news].tolist(), self._ids[r[news]].tolist()):
-                key = oid * _STRIDE
-                if f & _k.F_LOST:
-                    add((key + _O_LOST, _LOST, oid, None, None))
-                if f & _k.F_OCCLUDED:
-                    add((key + _O_OCCL, _OCCL, oid, None, None))
-                elif f & _k.F_ABSENT:
-                    add((key + _O_ABSENT, _ABSENT, oid, None, None))
+        events.append(_Flags(1, flags, self._ids[r]))
 
     def _forget_by_limits(self, t: float, events: list) -> None:
         n = self._n
@@ -566,8 +637,8 @@ class IconicMemory:
             order = np.lexsort((self._ids[alive], -self._time[alive]))
             drop[alive[order[self.capacity :]]] = True
         rows = np.nonzero(drop)[0]
-        for oid in self._ids[rows].tolist():
-            events.append((oid * _STRIDE + _O_FORGOT, _FORGOT, oid, None, "iconic"))
+        if len(rows):
+            events.append(_Flags(2, np.full(len(rows), _k.F_FORGOT, dtype=np.int64), self._ids[rows].copy()))
         self._remove_rows(rows)
 
     def decay(self, time: float) -> list[MemoryEvent]:
@@ -1011,6 +1082,47 @@ class IconicMemory:
         """Where a hand felt ``object_id`` (isotropic ``sigma`` m): see :meth:`observe_sensed`."""
         s = check_positive("sigma", sigma)
         return self.observe_sensed(object_id, p_in_view, s * s * np.eye(3), time, "touch", eye2world)
+
+
+def _expand(p: _Flags) -> list:
+    """A ``_Flags`` part as ``(key, kind, id, displacement, layer)`` tuples, in the order gathered."""
+    out: list = []
+    add = out.append
+    news = np.nonzero(p.flags)[0]
+    disp = [None] * len(news) if p.disp is None else p.disp[news].tolist()
+    for f, oid, d in zip(p.flags[news].tolist(), p.ids[news].tolist(), disp):
+        key = oid * _STRIDE
+        if f & _k.F_FIRST:
+            add((key + _O_FIRST, _FIRST, oid, None, None))
+        if f & _k.F_AGAIN:
+            add((key + _O_AGAIN, _AGAIN, oid, None, None))
+        if f & _k.F_MOVED:
+            add((key + _O_MOVED, _MOVED, oid, d, None))
+        if f & _k.F_PARTIAL:
+            add((key + _O_PARTIAL, _PARTIAL, oid, None, None))
+        if f & _k.F_LOST:
+            add((key + _O_LOST, _LOST, oid, None, None))
+        if f & _k.F_OCCLUDED:
+            add((key + _O_OCCL, _OCCL, oid, None, None))
+        elif f & _k.F_ABSENT:
+            add((key + _O_ABSENT, _ABSENT, oid, None, None))
+        if f & _k.F_FORGOT:
+            add((key + _O_FORGOT, _FORGOT, oid, None, "iconic"))
+    return out
+
+
+def _merge_events(t: float, agent, keep: list, sent: list, later: list) -> list[MemoryEvent]:
+    """The look's events in order: the ``sent`` ones where ``keep``, the ``later`` ones (``(kind
+    order, id, layer, displacement)``) made now elsewhere."""
+    it_sent, it_later = iter(sent), iter(later)
+    out = []
+    for kept in keep:
+        if kept:
+            out.append(next(it_sent))
+        else:
+            k, oid, layer, d = next(it_later)
+            out.append(MemoryEvent(t, _KIND_OF_ORDER[k], oid, agent, layer, d))
+    return out
 
 
 def clear_sensed(sensed: dict, ids) -> None:

@@ -505,3 +505,56 @@ def query_image(rows, P_view, id_img, depth_img, cam, margin, in_view_out, cover
             i = min(int(math.floor(cx + fx * x / y)), width - 1)
             j = min(int(math.floor(cy - fy * z / y)), height - 1)
             covered_out[q] = id_img[j, i] != 0 and depth_img[j, i] < y - margin
+
+
+F_FORGOT = 128  # forgotten (by the store's own limits)
+
+
+@numba.njit(cache=True, nogil=True)
+def gather_events(f_seen, ids_seen, disp_seen, f_unseen, ids_unseen, f_forgot, ids_forgot, bit_order, seg, mute):
+    """A look's events from its flags, in delivery order: by id, then kind (``bit_order[b]``, the
+    KIND_ORDER of flag bit ``1 << b``), ties in the order gathered (seen rows, unseen rows,
+    forgotten rows; within a row by bit). ``F_OCCLUDED`` excludes ``F_ABSENT``.
+
+    Returns ``(kind_order, ids, disp, keep)`` (m,) each: ``disp`` the flagged row's displacement
+    for every event of a seen row (NaN otherwise); ``keep`` False for the events about body
+    segments (``seg[id]`` nonzero) when ``mute``.
+    """
+    cap = 8 * (len(f_seen) + len(f_unseen) + len(f_forgot))
+    key = np.empty(cap, dtype=np.int64)
+    kind = np.empty(cap, dtype=np.int64)
+    oid = np.empty(cap, dtype=np.int64)
+    disp = np.empty(cap, dtype=np.float64)
+    m = 0
+    for part in range(3):
+        fl = f_seen if part == 0 else (f_unseen if part == 1 else f_forgot)
+        ids = ids_seen if part == 0 else (ids_unseen if part == 1 else ids_forgot)
+        for j in range(len(fl)):
+            f = fl[j]
+            if f == 0:
+                continue
+            i = ids[j]
+            for b in range(8):
+                bit = 1 << b
+                if (f & bit) == 0:
+                    continue
+                if bit == F_ABSENT and (f & F_OCCLUDED) != 0:
+                    continue
+                key[m] = i * 16 + bit_order[b]
+                kind[m] = bit_order[b]
+                oid[m] = i
+                disp[m] = disp_seen[j] if part == 0 else np.nan
+                m += 1
+    order = np.argsort(key[:m], kind="mergesort")
+    k_out = np.empty(m, dtype=np.int64)
+    i_out = np.empty(m, dtype=np.int64)
+    d_out = np.empty(m, dtype=np.float64)
+    keep = np.empty(m, dtype=np.bool_)
+    for q in range(m):
+        s = order[q]
+        k_out[q] = kind[s]
+        i = oid[s]
+        i_out[q] = i
+        d_out[q] = disp[s]
+        keep[q] = not (mute and i < len(seg) and seg[i] != 0)
+    return k_out, i_out, d_out, keep

@@ -221,9 +221,8 @@ class LayeredMemory:
         reasons: dict[int, set[str]] = {i: {"looked_at"} for i in items_seen[looked].tolist()}
         scene = set(items_seen[in_scene].tolist())
         if self.rules.promote_moving:
-            for e in events:
-                if e.kind is EventKind.MOVED:
-                    reasons.setdefault(st.item_of(e.object_id), set()).add("moving")
+            for oid in st.moved_ids.tolist():  # the look's moved events (built or not)
+                reasons.setdefault(st.item_of(oid), set()).add("moving")
         task: set[int] = set()
         if self._task:  # task objects seen while LTM does not hold them: into LTM now
             task = {it for it in map(st.item_of, self._task.intersection(ids_seen.tolist())) if it not in self.ltm}
@@ -237,7 +236,7 @@ class LayeredMemory:
             self._promote(item, t, why, to_ltm=to_ltm, out=mine, stm=stm)
         mine += self._forget_by_limits(t)
         mine.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(mine)
+        self.events.emit_all(self.store.observed(mine))
         return events + mine
 
     def _first_layer(self, object_id: int) -> str:
@@ -302,7 +301,7 @@ class LayeredMemory:
             self._promote(item, t, {"task"}, self.rules.reach_to_ltm, out, stm=not self.rules.reach_to_ltm)
         out += self._forget_by_limits(t)
         out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(out)
+        self.events.emit_all(self.store.observed(out))
         return now
 
     @property
@@ -336,7 +335,7 @@ class LayeredMemory:
         )
         out += self._forget_by_limits(t)  # capacities hold after every promotion
         out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(out)
+        self.events.emit_all(self.store.observed(out))
         return True
 
     def _forget_by_limits(self, t: float) -> list[MemoryEvent]:
@@ -410,7 +409,7 @@ class LayeredMemory:
         self._last = t
         out = self._forget_by_limits(t)
         out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(out)
+        self.events.emit_all(self.store.observed(out))
         return out
 
     # ---------------------------------------------------------------- queries
@@ -532,7 +531,7 @@ class LayeredMemory:
             self._promote(item, t, {"reach_target"}, self.rules.reach_to_ltm, mine)
         mine += self._forget_by_limits(t)
         mine.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(mine)
+        self.events.emit_all(self.store.observed(mine))
         return events + mine
 
     def observe_heard(self, object_id, p_in_view, cov_in_view, time: float, eye2world=None) -> list:

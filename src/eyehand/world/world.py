@@ -149,6 +149,7 @@ class World:
         self._blindfolded: set[str] = set()
         self._deferred_looks: set[str] = set()  # vision fell due in a saccade: look once the eyes land
         self._listeners: list = []
+        self._memory_logs: list[EventLog] = []  # the logs of the memories made here (sink: to_agent)
         # reporting only: scores memory events against the truth (off for benchmarks of the simulation)
         self.event_truth = EventTruth(self) if score_events else None
         if self.event_truth is not None:
@@ -296,9 +297,18 @@ class World:
         if not (callable(getattr(listener, "on_tick", None)) or callable(getattr(listener, "on_event", None))):
             raise ValueError(f"a listener needs an on_tick or on_event method, got {listener!r}")
         self._listeners.append(listener)
+        self._tell_memory_logs()
 
     def remove_listener(self, listener) -> None:
         self._listeners.remove(listener)
+        self._tell_memory_logs()
+
+    def _tell_memory_logs(self) -> None:
+        """The agents' sink drops body-segment events unless a listener hears events: tell the logs
+        (while none does, memory does not make them; from the first listener on it does)."""
+        drops = not any(callable(getattr(li, "on_event", None)) for li in self._listeners)
+        for log in self._memory_logs:
+            log.drops_segments = drops
 
     def notify_event(self, agent: str, event, object_name: str | None) -> None:
         """Pass an agent's memory event to the listeners."""
@@ -726,10 +736,12 @@ class World:
             a = self._agents.get(obj.owner[0])
             return obj.owner[0], (a.head_id if a is not None and a.head_id else oid)
 
-        if kind == "iconic":
-            return IconicMemory(names=names, events=EventLog(to_agent, keep=False), agent=agent_name, bodies=body_of)
-        if kind == "layered":
-            return LayeredMemory(names=names, events=EventLog(to_agent, keep=False), agent=agent_name, bodies=body_of)
+        if kind in ("iconic", "layered"):
+            log = EventLog(to_agent, keep=False)
+            self._memory_logs.append(log)
+            self._tell_memory_logs()
+            model = IconicMemory if kind == "iconic" else LayeredMemory
+            return model(names=names, events=log, agent=agent_name, bodies=body_of)
         if isinstance(kind, MemoryModel):
             return kind
         raise ValueError(f"memory must be 'iconic', 'layered' or a memory model object, got {kind!r}")
