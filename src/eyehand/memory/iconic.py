@@ -233,8 +233,7 @@ class IconicMemory:
         self._unc_of: PositionUncertainty | None = None
         self._unc = np.zeros(6)
         self._n = 0
-        self._row: dict[int, int] = {}
-        self._lut = np.full(64, -1, dtype=np.int64)  # id -> row, the vectorised twin of _row
+        self._lut = np.full(64, -1, dtype=np.int64)  # id -> row (-1: not held)
         self._alloc(16)
         # id -> (sense, estimate covariance in the anchor frame) of beliefs from hearing or touch;
         # a look that sees the object takes it out (the belief is then a sight again)
@@ -268,38 +267,57 @@ class IconicMemory:
     def _remove_rows(self, rows: np.ndarray) -> None:
         if len(rows) == 0:
             return
-        keep = np.ones(self._n, dtype=bool)
-        keep[rows] = False
-        m = int(keep.sum())
+        rows = np.asarray(rows, dtype=np.int64)
+        n = self._n
+        removed = self._ids[rows].tolist()
         if self._sensed:  # a forgotten belief leaves no heard/touched mark behind
             clear_sensed(self._sensed, self._ids[rows])
-        for name in (
-            "_ids",
-            "_P_anchor",
-            "_P_view",
-            "_P_ref",
-            "_U_anchor",
-            "_time",
-            "_dist",
-            "_pix",
-            "_status",
-            "_S_ref",
-            "_S_est",
-            "_item",
-            "_ref_cut",
-        ):
-            arr = getattr(self, name)
-            arr[:m] = arr[: self._n][keep]
+        m = _k.compact_rows(
+            rows,
+            n,
+            self._ids,
+            self._P_anchor,
+            self._P_view,
+            self._P_ref,
+            self._U_anchor,
+            self._time,
+            self._dist,
+            self._pix,
+            self._status,
+            self._S_ref,
+            self._S_est,
+            self._item,
+            self._ref_cut,
+        )
         self._n = m
-        self._row = {int(i): r for r, i in enumerate(self._ids[:m])}
-        self._lut[:] = -1
-        self._lut[self._ids[:m]] = np.arange(m)
+        # the rows before the first removed one keep their places: only the rest move
+        r0 = int(rows.min())
+        self._lut[removed] = -1
+        self._lut[self._ids[r0:m]] = np.arange(r0, m)
 
     def __len__(self) -> int:
         return self._n
 
     def __contains__(self, object_id) -> bool:
-        return object_id in self._row
+        try:
+            oid = int(object_id)
+        except (TypeError, ValueError, OverflowError):
+            return False
+        return oid == object_id and self._row_of(oid) is not None
+
+    def _row_of(self, oid: int) -> int | None:
+        """The row holding the id ``oid`` (an int), or None."""
+        lut = self._lut
+        if 0 <= oid < len(lut):
+            r = int(lut[oid])
+            if r >= 0:
+                return r
+        return None
+
+    @property
+    def _row(self) -> dict[int, int]:
+        """id -> row, as a dict (for checks; the store keeps only the lookup array)."""
+        return dict(zip(self._ids[: self._n].tolist(), range(self._n)))
 
     # ---------------------------------------------------------------- view motion
     @property
@@ -593,8 +611,6 @@ class IconicMemory:
             flags,
             disp,
         )
-        if self._n > n0:
-            self._row.update(zip(self._ids[n0 : self._n].tolist(), range(n0, self._n)))
         events.append(_Flags(0, flags, ids, disp))
         return rows[rows >= 0]
 
@@ -653,14 +669,14 @@ class IconicMemory:
     # ---------------------------------------------------------------- queries
     def _query_row(self, object_id) -> int | None:
         oid = check_object_id(object_id)
-        r = self._row.get(oid)
+        r = self._row_of(oid)
         if r is None:
             self.names.check_known(oid)
         return r
 
     def known_ids(self) -> list[int]:
         """Ids of the remembered objects, ascending."""
-        return sorted(self._row)
+        return sorted(self._ids[: self._n].tolist())
 
     # Read-only row views (storage order, one row per remembered object), for code that works on
     # the whole store at once (LayeredMemory). They change with the next look or forget.
@@ -711,7 +727,7 @@ class IconicMemory:
 
     def is_seen(self, object_id) -> bool:
         """Was ``object_id`` in the last percept (whole or partial)? False when it is not remembered."""
-        r = self._row.get(check_object_id(object_id))
+        r = self._row_of(check_object_id(object_id))
         return r is not None and bool(self._status[r] == _SEEN or self._status[r] == _PART)
 
     def estimate_covariance(
@@ -729,10 +745,11 @@ class IconicMemory:
     def forget_ids(self, object_ids) -> None:
         """Drop several remembered objects at once (no event); every id must be remembered."""
         ids = [check_object_id(i) for i in object_ids]
-        missing = [i for i in ids if i not in self._row]
+        rows = [self._row_of(i) for i in ids]
+        missing = [i for i, r in zip(ids, rows) if r is None]
         if missing:
             raise ValueError(f"forget_ids: ids {missing} are not remembered")
-        self._remove_rows(np.array([self._row[i] for i in ids]))
+        self._remove_rows(np.array(rows, dtype=np.int64))
 
     def mark_task(self, object_ids, time: float) -> list[int]:
         """Iconic memory has no layers to keep task objects in: checks the arguments, changes
@@ -1018,7 +1035,7 @@ class IconicMemory:
         z = apply(self._view2anchor, p)
         S = M @ C @ M.T
         events: list[MemoryEvent] = []
-        r = self._row.get(oid)
+        r = self._row_of(oid)
         new = r is None
         if r is not None:
             disp = z - self._P_ref[r]
@@ -1050,7 +1067,6 @@ class IconicMemory:
             self._ids[r] = oid
             self._item[r] = item
             self._lut[oid] = r
-            self._row[oid] = r
             self._n += 1
             self._status[r] = _NOT
         if sense == "touch":

@@ -558,3 +558,34 @@ def gather_events(f_seen, ids_seen, disp_seen, f_unseen, ids_unseen, f_forgot, i
         d_out[q] = disp[s]
         keep[q] = not (mute and i < len(seg) and seg[i] != 0)
     return k_out, i_out, d_out, keep
+
+
+@numba.njit(cache=True, nogil=True)
+def compact_rows(rows, n, ids, P_anchor, P_view, P_ref, U_anchor, time, dist, pix, status, S_ref, S_est, item, ref_cut):
+    """Drop ``rows`` from the first ``n`` rows of the store's arrays, the others moved up in order
+    (as ``arr[:m] = arr[:n][keep]``). Returns the new count ``m``."""
+    keep = np.ones(n, dtype=np.bool_)
+    for r in rows:
+        keep[r] = False
+    m = 0
+    for r in range(n):
+        if not keep[r]:
+            continue
+        if m != r:
+            ids[m] = ids[r]
+            time[m] = time[r]
+            dist[m] = dist[r]
+            pix[m] = pix[r]
+            status[m] = status[r]
+            item[m] = item[r]
+            ref_cut[m] = ref_cut[r]
+            for a in range(3):
+                P_anchor[m, a] = P_anchor[r, a]
+                P_view[m, a] = P_view[r, a]
+                P_ref[m, a] = P_ref[r, a]
+                U_anchor[m, a] = U_anchor[r, a]
+                for b in range(3):
+                    S_ref[m, a, b] = S_ref[r, a, b]
+                    S_est[m, a, b] = S_est[r, a, b]
+        m += 1
+    return m

@@ -173,6 +173,10 @@ class LayeredMemory:
         self.ltm: dict[int, LayerEntry] = {}
         # ids in the store but no longer in the iconic layer (held by STM/LTM only): a small set
         self._outside: set[int] = set()
+        self._outside_ids: np.ndarray | None = _NONE  # _outside sorted, as an array (None: to make)
+        # a lower bound of the entries' ``refreshed`` per world layer (it only grows): no entry is
+        # older than the age limit while the bound is not (the age scan is skipped)
+        self._oldest = {"stm": np.inf, "ltm": np.inf}
         self._last: float | None = None
         self._task: set[int] = set()  # ids the agent's task names (mark_task)
 
@@ -206,7 +210,10 @@ class LayeredMemory:
         st = self.store
         ids_seen, items_seen, looked, in_scene = st.seen_in_cones(self.rules.look_cone, self.rules.scene_cone)
         if self._outside:  # seen: in the iconic layer again
+            before = len(self._outside)
             self._outside.difference_update(ids_seen.tolist())
+            if len(self._outside) != before:
+                self._outside_ids = None
         seen_items = set(items_seen.tolist())
         for layer in (self.stm, self.ltm):
             if len(layer) <= len(seen_items):
@@ -260,6 +267,7 @@ class LayeredMemory:
             e = LayerEntry(oid, t, t, 1, set(reasons), t)
         elif e is None:
             e = self.stm[oid] = LayerEntry(oid, t, t, 1, set(reasons), t)
+            self._oldest["stm"] = min(self._oldest["stm"], t)
             out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="stm", reason=_why(reasons)))
         else:
             if t - e.last_rehearsal >= self.rules.rehearsal_interval:
@@ -271,6 +279,7 @@ class LayeredMemory:
             f = self.ltm.get(oid)
             if f is None:
                 self.ltm[oid] = LayerEntry(oid, t, t, e.rehearsals, set(e.reasons), e.last_rehearsal)
+                self._oldest["ltm"] = min(self._oldest["ltm"], t)
                 out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="ltm", reason=_why(reasons)))
             else:
                 f.refreshed = t
@@ -345,7 +354,9 @@ class LayeredMemory:
         st = self.store
         # iconic layer (per stored id): by time since seen, then capacity by recency (ties: smaller id kept)
         ids, times, items = st.ids, st.last_seen, st.items
-        out_ids = np.array(sorted(self._outside), dtype=np.int64) if self._outside else _NONE
+        out_ids = self._outside_ids
+        if out_ids is None:
+            out_ids = self._outside_ids = np.array(sorted(self._outside), dtype=np.int64) if self._outside else _NONE
         r = self.retention["iconic"]
         left_rows = _k.leaving_iconic(
             ids,
@@ -356,14 +367,19 @@ class LayeredMemory:
             -1 if r.capacity is None else int(r.capacity),
         )
         left = ids[left_rows].tolist()
-        self._outside.update(left)
+        if left:
+            self._outside.update(left)
+            self._outside_ids = None
         left_layer = dict.fromkeys(left, "iconic")  # id -> the layer it left last
         dropped: dict[int, str] = {}  # item -> the world layer it left last
         for name, layer in (("stm", self.stm), ("ltm", self.ltm)):
             r = self.retention[name]
-            drop = [oid for oid, e in layer.items() if r.max_age is not None and t - e.refreshed > r.max_age]
-            for oid in drop:
-                del layer[oid]
+            drop = []
+            if r.max_age is not None and t - self._oldest[name] > r.max_age:
+                drop = [oid for oid, e in layer.items() if t - e.refreshed > r.max_age]
+                for oid in drop:
+                    del layer[oid]
+                self._oldest[name] = min((e.refreshed for e in layer.values()), default=np.inf)
             if r.capacity is not None and len(layer) > r.capacity:
                 ranked = sorted(layer.values(), key=lambda e: (-e.refreshed, -e.rehearsals, e.object_id))
                 for e in ranked[r.capacity :]:
@@ -398,6 +414,7 @@ class LayeredMemory:
                 )
         if gone:
             self._outside.difference_update(gone)
+            self._outside_ids = None
             st.forget_ids(gone)
         return out
 
@@ -446,11 +463,13 @@ class LayeredMemory:
         self.store.forget(object_id)
         if object_id is None:
             self._outside.clear()
+            self._outside_ids = None
             self.stm.clear()
             self.ltm.clear()
             return
         oid = check_object_id(object_id)
         self._outside.discard(oid)
+        self._outside_ids = None
         item = self.store.item_of(oid)
         if item == oid or not any(self.store.item_of(i) == item for i in self.store.known_ids()):
             self.stm.pop(item, None)  # a body item stays while some of its segments are held
@@ -521,6 +540,7 @@ class LayeredMemory:
             return events
         self._last = t
         self._outside.discard(oid)
+        self._outside_ids = None
         item = self.store.item_of(oid)
         for layer in (self.stm, self.ltm):
             entry = layer.get(item)

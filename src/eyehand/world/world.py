@@ -150,6 +150,7 @@ class World:
         self._deferred_looks: set[str] = set()  # vision fell due in a saccade: look once the eyes land
         self._listeners: list = []
         self._memory_logs: list[EventLog] = []  # the logs of the memories made here (sink: to_agent)
+        self._body_items: dict[int, tuple] = {}  # body_of's answers for segments, for every agent's memory
         # reporting only: scores memory events against the truth (off for benchmarks of the simulation)
         self.event_truth = EventTruth(self) if score_events else None
         if self.event_truth is not None:
@@ -729,12 +730,19 @@ class World:
 
         to_agent.delivers_to_agent = True  # type: ignore[attr-defined]  # Agent.perceive: no second copy
 
+        known = self._body_items
+
         def body_of(oid):  # a segment -> (owner, the body's head id: one memory item per body)
+            if oid in known:  # a segment is never removed (its id stays its own): asked once per world
+                return known[oid]
             obj = self.object_by_id(oid)
             if obj is None or obj.owner is None:
                 return None
             a = self._agents.get(obj.owner[0])
-            return obj.owner[0], (a.head_id if a is not None and a.head_id else oid)
+            if a is None or not a.head_id:  # the body is still being built: ask again later
+                return obj.owner[0], oid
+            known[oid] = out = (obj.owner[0], a.head_id)
+            return out
 
         if kind in ("iconic", "layered"):
             log = EventLog(to_agent, keep=False)
