@@ -234,7 +234,16 @@ class LayeredMemory:
         if self._task:  # task objects seen while LTM does not hold them: into LTM now
             task = {it for it in map(st.item_of, self._task.intersection(ids_seen.tolist())) if it not in self.ltm}
         mine: list[MemoryEvent] = []
+        stm_d, ltm_d = self.stm, self.ltm
         for item in sorted(reasons.keys() | scene | task):
+            if item in scene and item not in reasons and item not in task and item not in stm_d:
+                f = ltm_d.get(item)
+                if f is not None:  # seen again in the scene only: _promote's refresh, inline (the common case)
+                    f.refreshed = t
+                    f.rehearsals = max(f.rehearsals, 1)
+                    f.last_rehearsal = t
+                    f.reasons.add("scene")
+                    continue
             why = reasons.get(item, {"scene"} if item in scene else set())
             if item in task:
                 why = why | {"task"}

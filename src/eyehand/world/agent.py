@@ -1569,14 +1569,14 @@ class Agent:
     def record_event(self, ev) -> None:
         """Keep a memory event (the summary's list keeps non-body objects) and tell the listeners."""
         w = self.world
-        scene = w.scene
-        obj = scene.get(ev.object_id) if ev.object_id in scene else None
-        name = obj.name if obj is not None else w.name_of(ev.object_id)  # a removed object keeps its name
+        obj = w.object_by_id(ev.object_id)  # a removed object too: it keeps its name
+        name = None if obj is None else obj.name
         if obj is None or obj.owner is None:
             # the agent's event list (summary.json) keeps objects; body segments (hundreds in a
             # crowd) go to the listeners (telemetry) only
             self.events.append((float(ev.time), str(getattr(ev.kind, "value", ev.kind)), name))
-        w.notify_event(self.name, ev, name)
+        if w.hears_events:
+            w.notify_event(self.name, ev, name)
 
     def _aim_gaze_at_look_target(self, t: float, only_if_seen: bool = False) -> None:
         st = self.state

@@ -150,6 +150,7 @@ class World:
         self._deferred_looks: set[str] = set()  # vision fell due in a saccade: look once the eyes land
         self._listeners: list = []
         self._memory_logs: list[EventLog] = []  # the logs of the memories made here (sink: to_agent)
+        self.hears_events = False  # a listener with on_event is registered (notify_event has work)
         self._body_items: dict[int, tuple] = {}  # body_of's answers for segments, for every agent's memory
         # reporting only: scores memory events against the truth (off for benchmarks of the simulation)
         self.event_truth = EventTruth(self) if score_events else None
@@ -308,6 +309,7 @@ class World:
         """The agents' sink drops body-segment events unless a listener hears events: tell the logs
         (while none does, memory does not make them; from the first listener on it does)."""
         drops = not any(callable(getattr(li, "on_event", None)) for li in self._listeners)
+        self.hears_events = not drops
         for log in self._memory_logs:
             log.drops_segments = drops
 
