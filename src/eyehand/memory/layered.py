@@ -399,12 +399,15 @@ class LayeredMemory:
         if not left and not dropped:
             return out
         # which stored ids lose their belief: outside the iconic layer, their item in no world layer
-        outside = self._outside
-        cand = [
-            (oid, int(it))
-            for oid, it in zip(ids.tolist(), items.tolist())
-            if oid in outside and (oid in left_layer or it in dropped)
-        ]
+        if dropped:
+            outside = self._outside
+            cand = [
+                (oid, int(it))
+                for oid, it in zip(ids.tolist(), items.tolist())
+                if oid in outside and (oid in left_layer or it in dropped)
+            ]
+        else:  # only the rows that left the iconic layer (all outside it now), in storage order
+            cand = list(zip(left, items[left_rows].tolist()))
         gone = [oid for oid, it in cand if it not in self.stm and it not in self.ltm]
         gone_set = set(gone)
         for oid in left:
