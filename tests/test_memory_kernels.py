@@ -587,3 +587,37 @@ def test_lazy_events_acts_as_the_list():
     assert list(reversed(z)) == made[::-1] and z.index(made[1]) == 1 and made[0] in z
     with pytest.raises(TypeError):
         hash(z)
+
+
+def test_rigid_ok_kernel_answers_as_check_rigid_transform():
+    """Over seeded random poses near and across the tolerance (noise 1e-8..1e-4 on the rotation),
+    reflections, bad last rows and non-finite entries: the kernel accepts exactly what the validator
+    accepts, and ``iconic.rigid`` returns the same array or raises the same error."""
+    from eyehand.memory import kernels
+    from eyehand.validate import ROTATION_ATOL
+
+    rng = np.random.default_rng(7)
+    agree = {True: 0, False: 0}
+    for _ in range(3000):
+        T = _pose(rng)
+        T[:3, :3] += rng.normal(0.0, 10.0 ** rng.uniform(-8, -4), (3, 3)) * (rng.random() < 0.7)
+        u = rng.random()
+        if u < 0.05:
+            T[:3, :3] = -T[:3, :3]
+        elif u < 0.1:
+            T[3, int(rng.integers(4))] += rng.choice([1e-12, 1.0, -0.0])
+        elif u < 0.13:
+            T[int(rng.integers(4)), int(rng.integers(4))] = rng.choice([np.nan, np.inf, -np.inf])
+        try:
+            check_rigid_transform("T", T)
+            ok = True
+        except ValueError:
+            ok = False
+        assert bool(kernels.rigid_ok(T, ROTATION_ATOL)) == ok
+        if ok:
+            assert iconic.rigid("T", T) is T
+        else:
+            with pytest.raises(ValueError, match="T"):
+                iconic.rigid("T", T)
+        agree[ok] += 1
+    assert min(agree.values()) > 300

@@ -24,6 +24,7 @@ from ..transforms import (
     spherical_from_cartesian,
 )
 from ..validate import (
+    ROTATION_ATOL,
     TIME_EPS,
     check_choice,
     check_finite_array,
@@ -126,6 +127,15 @@ def optional_limit(name: str, value, kind=float):
     if kind is int:
         return check_int(name, value, minimum=1)
     return check_positive(name, value)
+
+
+def rigid(name: str, value) -> np.ndarray:
+    """``check_rigid_transform(name, value)``, a float64 (4, 4) array tested in one kernel call (the
+    same test; anything else, or a failing one, goes the validator's way for its message)."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (4, 4):
+        if _k.rigid_ok(value, ROTATION_ATOL):
+            return value
+    return check_rigid_transform(name, value)
 
 
 def observation_arrays(observations) -> tuple:
@@ -346,8 +356,8 @@ class IconicMemory:
         is (exact, nothing accumulates); otherwise the relative motion is composed onto the tracked
         pose.
         """
-        old = check_rigid_transform("old_eye2world", old_eye2world)
-        new = check_rigid_transform("new_eye2world", new_eye2world)
+        old = rigid("old_eye2world", old_eye2world)
+        new = rigid("new_eye2world", new_eye2world)
         if _k.pose_close(np.ascontiguousarray(old, dtype=np.float64), self._view2anchor, _POSE_MATCH_ATOL):
             self._set_pose(new)
         else:
@@ -396,7 +406,7 @@ class IconicMemory:
         if eye2world is None and hasattr(percept, "observations"):
             eye2world = getattr(percept, "eye2world", None)
         if eye2world is not None:
-            self._set_pose(check_rigid_transform("eye2world", eye2world))
+            self._set_pose(rigid("eye2world", eye2world))
         self._last_look = t
         events: list = []  # gathered as tuples (see _deliver)
         seen_rows = self._integrate(observations, t, events)

@@ -589,3 +589,29 @@ def compact_rows(rows, n, ids, P_anchor, P_view, P_ref, U_anchor, time, dist, pi
                     S_est[m, a, b] = S_est[r, a, b]
         m += 1
     return m
+
+
+@numba.njit(cache=True, nogil=True)
+def rigid_ok(T, tol):
+    """The test of ``validate.check_rigid_transform`` on a float64 (4, 4) array, the same
+    arithmetic: finite, last row (0, 0, 0, 1), rows of the rotation orthonormal within ``tol``,
+    determinant > 0."""
+    for i in range(4):
+        for j in range(4):
+            if not math.isfinite(T[i, j]):
+                return False
+    if not (T[3, 0] == 0.0 and T[3, 1] == 0.0 and T[3, 2] == 0.0 and T[3, 3] == 1.0):
+        return False
+    a, b, c = T[0, 0], T[0, 1], T[0, 2]
+    d, e, f = T[1, 0], T[1, 1], T[1, 2]
+    g, h, i = T[2, 0], T[2, 1], T[2, 2]
+    if (
+        abs(a * a + b * b + c * c - 1.0) > tol
+        or abs(d * d + e * e + f * f - 1.0) > tol
+        or abs(g * g + h * h + i * i - 1.0) > tol
+        or abs(a * d + b * e + c * f) > tol
+        or abs(a * g + b * h + c * i) > tol
+        or abs(d * g + e * h + f * i) > tol
+    ):
+        return False
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0.0
