@@ -8,7 +8,7 @@ paper's :class:`~eyehand.memory.IconicMemory` and the richer
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
 from typing import Protocol, runtime_checkable
@@ -124,7 +124,9 @@ class MemoryModel(Protocol):
     never the objects' true positions. Object ids are ints >= 1; a malformed id is a ValueError.
     """
 
-    def observe(self, percept, time: float, eye2world: np.ndarray | None = None, view: ViewQuery | None = None) -> list:
+    def observe(
+        self, percept, time: float, eye2world: np.ndarray | None = None, view: ViewQuery | None = None
+    ) -> Sequence:
         """Take in one look.
 
         Parameters
@@ -140,8 +142,9 @@ class MemoryModel(Protocol):
 
         Returns
         -------
-        list of MemoryEvent
-            The events of this look (may be empty).
+        sequence of MemoryEvent
+            The events of this look (may be empty): a list, or a list-like
+            :class:`~eyehand.memory.events.LazyEvents` (built when read).
         """
         ...
 

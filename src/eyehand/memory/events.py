@@ -213,7 +213,7 @@ class LazyEvents(Sequence):
     def __len__(self) -> int:
         return self._n
 
-    def __getitem__(self, i):  # type: ignore[override]
+    def __getitem__(self, i):
         return self._list()[i]
 
     def __iter__(self):

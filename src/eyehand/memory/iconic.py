@@ -371,7 +371,7 @@ class IconicMemory:
     # ---------------------------------------------------------------- looks
     def observe(
         self, percept, time: float, eye2world: np.ndarray | None = None, view: ViewQuery | None = None
-    ) -> list[MemoryEvent]:
+    ) -> list[MemoryEvent] | LazyEvents:
         """Take in one look and return its events (also sent to :attr:`events`).
 
         Parameters
@@ -408,7 +408,7 @@ class IconicMemory:
         if eye2world is not None:
             self._set_pose(rigid("eye2world", eye2world))
         self._last_look = t
-        events: list = []  # gathered as tuples (see _deliver)
+        events: list = []  # gathered as flag arrays (see _deliver)
         seen_rows = self._integrate(observations, t, events)
         if self._sensed and len(seen_rows):
             clear_sensed(self._sensed, self._ids[seen_rows])
@@ -667,7 +667,7 @@ class IconicMemory:
             events.append(_Flags(2, np.full(len(rows), _k.F_FORGOT, dtype=np.int64), self._ids[rows].copy()))
         self._remove_rows(rows)
 
-    def decay(self, time: float) -> list[MemoryEvent]:
+    def decay(self, time: float) -> list[MemoryEvent] | LazyEvents:
         """Apply age forgetting at ``time`` without a look (e.g. while the eyes are closed)."""
         t = check_time("time", time)
         if self._last_look is not None and t < self._last_look:

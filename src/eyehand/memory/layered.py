@@ -27,7 +27,7 @@ import numpy as np
 from ..validate import check_nonnegative, check_positive
 from . import kernels as _k
 from .base import REASONS, Belief, ViewQuery, check_object_id
-from .events import KIND_ORDER, EventKind, EventLog, MemoryEvent
+from .events import KIND_ORDER, EventKind, EventLog, LazyEvents, MemoryEvent
 from .iconic import IconicMemory, check_time, optional_limit
 from .uncertainty import PositionUncertainty
 
@@ -197,10 +197,11 @@ class LayeredMemory:
     # ---------------------------------------------------------------- looks
     def observe(
         self, percept, time: float, eye2world: np.ndarray | None = None, view: ViewQuery | None = None
-    ) -> list[MemoryEvent]:
+    ) -> list[MemoryEvent] | LazyEvents:
         """Take in one look (see :meth:`IconicMemory.observe`), then promote and forget.
 
-        Returns the store's events followed by this memory's ``promoted``/``forgotten`` events.
+        Returns the store's events followed by this memory's ``promoted``/``forgotten`` events
+        (a :class:`LazyEvents` where the store's is one).
         """
         t = check_time("time", time)
         if self._last is not None and t < self._last:
