@@ -313,7 +313,7 @@ class IconicMemory:
             oid = int(object_id)
         except (TypeError, ValueError, OverflowError):
             return False
-        return oid == object_id and self._row_of(oid) is not None
+        return bool(oid == object_id) and self._row_of(oid) is not None
 
     def _row_of(self, oid: int) -> int | None:
         """The row holding the id ``oid`` (an int), or None."""
