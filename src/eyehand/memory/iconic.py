@@ -24,6 +24,7 @@ from ..transforms import (
     spherical_from_cartesian,
 )
 from ..validate import (
+    ROTATION_ATOL,
     TIME_EPS,
     check_choice,
     check_finite_array,
@@ -45,7 +46,7 @@ from .base import (
     is_vision_percept,
     unpack_percept,
 )
-from .events import KIND_ORDER, EventKind, EventLog, MemoryEvent
+from .events import KIND_ORDER, EventKind, EventLog, LazyEvents, MemoryEvent
 from .uncertainty import PositionUncertainty, covariance_along, sample_along
 
 _FRAMES = ("view", "world", "shoulder", "anchor")
@@ -89,6 +90,23 @@ _O_FIRST, _O_AGAIN, _O_MOVED, _O_PARTIAL, _O_LOST, _O_OCCL, _O_ABSENT, _O_FORGOT
     KIND_ORDER[k] for k in (_FIRST, _AGAIN, _MOVED, _PARTIAL, _LOST, _OCCL, _ABSENT, _FORGOT)
 )
 _KEY = itemgetter(0)
+# The fast path gathers a look's events as flag arrays (_Flags) and makes them in one kernel call.
+_KIND_OF_ORDER = tuple(EventKind)  # KIND_ORDER code -> kind
+_BIT_ORDER = np.array(
+    [KIND_ORDER[k] for k in (_FIRST, _AGAIN, _MOVED, _PARTIAL, _LOST, _OCCL, _ABSENT, _FORGOT)], dtype=np.int64
+)  # flag bit 1 << b -> its kind's KIND_ORDER
+_NO_I = np.zeros(0, dtype=np.int64)
+_NO_F = np.zeros(0, dtype=np.float64)
+
+
+class _Flags:
+    """One part of a look's pending events: per row, flag bits (``kernels.F_*``) and the id (and for
+    the seen rows the displacement of ``moved``)."""
+
+    __slots__ = ("part", "flags", "ids", "disp")
+
+    def __init__(self, part: int, flags: np.ndarray, ids: np.ndarray, disp: np.ndarray | None = None) -> None:
+        self.part, self.flags, self.ids, self.disp = part, flags, ids, disp
 
 
 def check_time(name: str, value) -> float:
@@ -109,6 +127,15 @@ def optional_limit(name: str, value, kind=float):
     if kind is int:
         return check_int(name, value, minimum=1)
     return check_positive(name, value)
+
+
+def rigid(name: str, value) -> np.ndarray:
+    """``check_rigid_transform(name, value)``, a float64 (4, 4) array tested in one kernel call (the
+    same test; anything else, or a failing one, goes the validator's way for its message)."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (4, 4):
+        if _k.rigid_ok(value, ROTATION_ATOL):
+            return value
+    return check_rigid_transform(name, value)
 
 
 def observation_arrays(observations) -> tuple:
@@ -192,6 +219,8 @@ class IconicMemory:
             raise ValueError(f"bodies must be a callable id -> (owner, item_id) | None, or None, got {bodies!r}")
         self._bodies = bodies
         self._item_lut = np.zeros(64, dtype=np.int64)  # id -> item id; 0 unresolved, _OWN own body
+        self._seg_lut = np.zeros(64, dtype=np.int8)  # id -> 1 for a body segment (once resolved)
+        self._moved: np.ndarray = _NO_I  # ids of the last look's moved events, ascending
         self.layer_of: Callable[[int], str] = lambda oid: "iconic"  # a layered memory names its layers
         if events is not None and sink is not None:
             raise ValueError("give either events (an EventLog) or sink, not both")
@@ -214,8 +243,7 @@ class IconicMemory:
         self._unc_of: PositionUncertainty | None = None
         self._unc = np.zeros(6)
         self._n = 0
-        self._row: dict[int, int] = {}
-        self._lut = np.full(64, -1, dtype=np.int64)  # id -> row, the vectorised twin of _row
+        self._lut = np.full(64, -1, dtype=np.int64)  # id -> row (-1: not held)
         self._alloc(16)
         # id -> (sense, estimate covariance in the anchor frame) of beliefs from hearing or touch;
         # a look that sees the object takes it out (the belief is then a sight again)
@@ -249,38 +277,57 @@ class IconicMemory:
     def _remove_rows(self, rows: np.ndarray) -> None:
         if len(rows) == 0:
             return
-        keep = np.ones(self._n, dtype=bool)
-        keep[rows] = False
-        m = int(keep.sum())
+        rows = np.asarray(rows, dtype=np.int64)
+        n = self._n
+        removed = self._ids[rows].tolist()
         if self._sensed:  # a forgotten belief leaves no heard/touched mark behind
             clear_sensed(self._sensed, self._ids[rows])
-        for name in (
-            "_ids",
-            "_P_anchor",
-            "_P_view",
-            "_P_ref",
-            "_U_anchor",
-            "_time",
-            "_dist",
-            "_pix",
-            "_status",
-            "_S_ref",
-            "_S_est",
-            "_item",
-            "_ref_cut",
-        ):
-            arr = getattr(self, name)
-            arr[:m] = arr[: self._n][keep]
+        m = _k.compact_rows(
+            rows,
+            n,
+            self._ids,
+            self._P_anchor,
+            self._P_view,
+            self._P_ref,
+            self._U_anchor,
+            self._time,
+            self._dist,
+            self._pix,
+            self._status,
+            self._S_ref,
+            self._S_est,
+            self._item,
+            self._ref_cut,
+        )
         self._n = m
-        self._row = {int(i): r for r, i in enumerate(self._ids[:m])}
-        self._lut[:] = -1
-        self._lut[self._ids[:m]] = np.arange(m)
+        # the rows before the first removed one keep their places: only the rest move
+        r0 = int(rows.min())
+        self._lut[removed] = -1
+        self._lut[self._ids[r0:m]] = np.arange(r0, m)
 
     def __len__(self) -> int:
         return self._n
 
     def __contains__(self, object_id) -> bool:
-        return object_id in self._row
+        try:
+            oid = int(object_id)
+        except (TypeError, ValueError, OverflowError):
+            return False
+        return bool(oid == object_id) and self._row_of(oid) is not None
+
+    def _row_of(self, oid: int) -> int | None:
+        """The row holding the id ``oid`` (an int), or None."""
+        lut = self._lut
+        if 0 <= oid < len(lut):
+            r = int(lut[oid])
+            if r >= 0:
+                return r
+        return None
+
+    @property
+    def _row(self) -> dict[int, int]:
+        """id -> row, as a dict (for checks; the store keeps only the lookup array)."""
+        return dict(zip(self._ids[: self._n].tolist(), range(self._n)))
 
     # ---------------------------------------------------------------- view motion
     @property
@@ -309,8 +356,8 @@ class IconicMemory:
         is (exact, nothing accumulates); otherwise the relative motion is composed onto the tracked
         pose.
         """
-        old = check_rigid_transform("old_eye2world", old_eye2world)
-        new = check_rigid_transform("new_eye2world", new_eye2world)
+        old = rigid("old_eye2world", old_eye2world)
+        new = rigid("new_eye2world", new_eye2world)
         if _k.pose_close(np.ascontiguousarray(old, dtype=np.float64), self._view2anchor, _POSE_MATCH_ATOL):
             self._set_pose(new)
         else:
@@ -324,7 +371,7 @@ class IconicMemory:
     # ---------------------------------------------------------------- looks
     def observe(
         self, percept, time: float, eye2world: np.ndarray | None = None, view: ViewQuery | None = None
-    ) -> list[MemoryEvent]:
+    ) -> list[MemoryEvent] | LazyEvents:
         """Take in one look and return its events (also sent to :attr:`events`).
 
         Parameters
@@ -359,9 +406,9 @@ class IconicMemory:
         if eye2world is None and hasattr(percept, "observations"):
             eye2world = getattr(percept, "eye2world", None)
         if eye2world is not None:
-            self._set_pose(check_rigid_transform("eye2world", eye2world))
+            self._set_pose(rigid("eye2world", eye2world))
         self._last_look = t
-        events: list = []  # gathered as tuples (see _deliver)
+        events: list = []  # gathered as flag arrays (see _deliver)
         seen_rows = self._integrate(observations, t, events)
         if self._sensed and len(seen_rows):
             clear_sensed(self._sensed, self._ids[seen_rows])
@@ -369,22 +416,71 @@ class IconicMemory:
         self._forget_by_limits(t, events)
         return self._deliver(t, events)
 
-    def _deliver(self, t: float, pending: list) -> list[MemoryEvent]:
-        """Make the gathered events (``_STRIDE`` tuples, or MemoryEvents a subclass appended), in
+    def _gathered(self, pending: list, mute: bool):
+        """The flag arrays of ``pending`` (its ``_Flags`` parts) in delivery order: ``gather_events``."""
+        parts: list = [(_NO_I, _NO_I, _NO_F), (_NO_I, _NO_I, _NO_F), (_NO_I, _NO_I, _NO_F)]
+        for p in pending:
+            if type(p) is _Flags:
+                parts[p.part] = (p.flags, p.ids, _NO_F if p.disp is None else p.disp)
+        (f0, i0, d0), (f1, i1, _), (f2, i2, _) = parts
+        return _k.gather_events(f0, i0, d0, f1, i1, f2, i2, _BIT_ORDER, self._seg_lut, mute)
+
+    def _deliver(self, t: float, pending: list) -> list[MemoryEvent] | LazyEvents:
+        """Make the gathered events (``_Flags`` parts, or MemoryEvents a subclass appended), in
         delivery order (by id, then kind; ties in the order gathered), send them to
-        :attr:`events` and return them."""
+        :attr:`events` and return them.
+
+        With no ready events (the usual case) one kernel call orders them, and while the log wants
+        no segment events (``EventLog.segments_wanted``) those are neither made nor sent: the
+        returned :class:`LazyEvents` makes them when read."""
         if not pending:
+            self._moved = _NO_I
             return []
-        for i, p in enumerate(pending):
-            if type(p) is not tuple:  # a ready event
-                pending[i] = (p.object_id * _STRIDE + KIND_ORDER[p.kind], None, p, None, None)
-        pending.sort(key=_KEY)
         lay = self.layer_of
         agent = self.agent
+        if all(type(p) is _Flags for p in pending):
+            mute = not self.events.segments_wanted()
+            kinds, ids, disp, keep = self._gathered(pending, mute)
+            self._moved = ids[kinds == _O_MOVED]
+            m = len(kinds)
+            if m == 0:
+                return []
+            K = _KIND_OF_ORDER
+            rows = np.nonzero(keep)[0] if mute else None
+            kl, il, dl = (kinds, ids, disp) if rows is None else (kinds[rows], ids[rows], disp[rows])
+            sent = [
+                MemoryEvent(
+                    t,
+                    K[k],
+                    oid,
+                    agent,
+                    "iconic" if k == _O_FORGOT else lay(oid),
+                    d if k == _O_MOVED else None,
+                )
+                for k, oid, d in zip(kl.tolist(), il.tolist(), dl.tolist())
+            ]
+            self.events.emit_all(sent)
+            if rows is None or len(rows) == m:
+                return sent
+            # the rest now (their layers as at this look), the events only when read
+            later = [
+                (k, oid, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None)
+                for k, oid, d, kept in zip(kinds.tolist(), ids.tolist(), disp.tolist(), keep.tolist())
+                if not kept
+            ]
+            return LazyEvents(m, lambda: _merge_events(t, agent, keep.tolist(), sent, later))
+        flat: list = []  # a subclass's ready events among them: sort everything as tuples
+        for p in pending:
+            if type(p) is _Flags:
+                flat.extend(_expand(p))
+            else:
+                flat.append((p.object_id * _STRIDE + KIND_ORDER[p.kind], None, p, None, None))
+        flat.sort(key=_KEY)
         out = [
             MemoryEvent(t, kind, oid, agent, lay(oid) if layer is None else layer, d) if kind is not None else oid
-            for _, kind, oid, d, layer in pending
+            for _, kind, oid, d, layer in flat
         ]
+        self._moved = np.array([e.object_id for e in out if e.kind is _MOVED], dtype=np.int64)
         self.events.emit_all(out)
         return out
 
@@ -416,9 +512,13 @@ class IconicMemory:
         agent's own body); the lookup is asked once per id."""
         top = int(ids.max())
         if top >= len(self._item_lut):
-            lut = np.zeros(max(2 * len(self._item_lut), top + 1), dtype=np.int64)
+            size = max(2 * len(self._item_lut), top + 1)
+            lut = np.zeros(size, dtype=np.int64)
             lut[: len(self._item_lut)] = self._item_lut
             self._item_lut = lut
+            seg = np.zeros(max(size, len(self._seg_lut)), dtype=np.int8)
+            seg[: len(self._seg_lut)] = self._seg_lut
+            self._seg_lut = seg
         items = self._item_lut[ids]
         unknown = items == 0
         if unknown.any():
@@ -429,6 +529,13 @@ class IconicMemory:
                 else:
                     owner, item = b
                     item = _OWN if (self.agent is not None and owner == self.agent) else check_object_id(item)
+                    self._seg_lut[oid] = 1
+                    if item != _OWN:  # the id standing for a body: its events are a body's too
+                        if item >= len(self._seg_lut):
+                            seg = np.zeros(max(2 * len(self._seg_lut), item + 1), dtype=np.int8)
+                            seg[: len(self._seg_lut)] = self._seg_lut
+                            self._seg_lut = seg
+                        self._seg_lut[item] = 1
                 self._item_lut[oid] = item
             items = self._item_lut[ids]
         return items
@@ -440,6 +547,20 @@ class IconicMemory:
         if oid < len(lut) and lut[oid] != 0:  # asked before
             return int(lut[oid])
         return int(self._items_of(np.array([oid], dtype=np.int64))[0])
+
+    @property
+    def moved_ids(self) -> np.ndarray:
+        """(m,) int64, ascending: the ids with a ``moved`` event at the last look."""
+        return _read_only(self._moved)
+
+    def observed(self, events: list[MemoryEvent]) -> list[MemoryEvent]:
+        """``events`` less those about body segments while :attr:`events` wants none
+        (``EventLog.segments_wanted``): what a caller that made them should send."""
+        if not events or self.events.segments_wanted():
+            return events
+        seg = self._seg_lut
+        n = len(seg)
+        return [e for e in events if not (e.object_id < n and seg[e.object_id])]
 
     def is_body(self, object_id: int) -> bool:
         """Is ``object_id`` a segment of a body (another agent's; the own body is never held)?"""
@@ -500,21 +621,7 @@ class IconicMemory:
             flags,
             disp,
         )
-        if self._n > n0:
-            self._row.update(zip(self._ids[n0 : self._n].tolist(), range(n0, self._n)))
-        news = np.nonzero(flags)[0]
-        if len(news):
-            add = events.append
-            for f, oid, d in zip(flags[news].tolist(), ids[news].tolist(), disp[news].tolist()):
-                key = oid * _STRIDE
-                if f & _k.F_FIRST:
-                    add((key + _O_FIRST, _FIRST, oid, None, None))
-                if f & _k.F_AGAIN:
-                    add((key + _O_AGAIN, _AGAIN, oid, None, None))
-                if f & _k.F_MOVED:
-                    add((key + _O_MOVED, _MOVED, oid, d, None))
-                if f & _k.F_PARTIAL:
-                    add((key + _O_PARTIAL, _PARTIAL, oid, None, None))
+        events.append(_Flags(0, flags, ids, disp))
         return rows[rows >= 0]
 
     def _classify_unseen(self, seen_rows: np.ndarray, t: float, view: ViewQuery | None, events: list) -> None:
@@ -541,17 +648,7 @@ class IconicMemory:
                 covered[in_view] = _batched(view, "places_covered", "place_covered", P[in_view])
         flags = np.empty(len(r), dtype=np.int64)
         _k.classify_unseen(r, in_view, covered, view is not None, self._status, self._pix, MIN_ABSENT_PIXELS, flags)
-        news = np.nonzero(flags)[0]
-        if len(news):
-            add = events.append
-            for f, oid in zip(flags[news].tolist(), self._ids[r[news]].tolist()):
-                key = oid * _STRIDE
-                if f & _k.F_LOST:
-                    add((key + _O_LOST, _LOST, oid, None, None))
-                if f & _k.F_OCCLUDED:
-                    add((key + _O_OCCL, _OCCL, oid, None, None))
-                elif f & _k.F_ABSENT:
-                    add((key + _O_ABSENT, _ABSENT, oid, None, None))
+        events.append(_Flags(1, flags, self._ids[r]))
 
     def _forget_by_limits(self, t: float, events: list) -> None:
         n = self._n
@@ -566,11 +663,11 @@ class IconicMemory:
             order = np.lexsort((self._ids[alive], -self._time[alive]))
             drop[alive[order[self.capacity :]]] = True
         rows = np.nonzero(drop)[0]
-        for oid in self._ids[rows].tolist():
-            events.append((oid * _STRIDE + _O_FORGOT, _FORGOT, oid, None, "iconic"))
+        if len(rows):
+            events.append(_Flags(2, np.full(len(rows), _k.F_FORGOT, dtype=np.int64), self._ids[rows].copy()))
         self._remove_rows(rows)
 
-    def decay(self, time: float) -> list[MemoryEvent]:
+    def decay(self, time: float) -> list[MemoryEvent] | LazyEvents:
         """Apply age forgetting at ``time`` without a look (e.g. while the eyes are closed)."""
         t = check_time("time", time)
         if self._last_look is not None and t < self._last_look:
@@ -582,14 +679,14 @@ class IconicMemory:
     # ---------------------------------------------------------------- queries
     def _query_row(self, object_id) -> int | None:
         oid = check_object_id(object_id)
-        r = self._row.get(oid)
+        r = self._row_of(oid)
         if r is None:
             self.names.check_known(oid)
         return r
 
     def known_ids(self) -> list[int]:
         """Ids of the remembered objects, ascending."""
-        return sorted(self._row)
+        return sorted(self._ids[: self._n].tolist())
 
     # Read-only row views (storage order, one row per remembered object), for code that works on
     # the whole store at once (LayeredMemory). They change with the next look or forget.
@@ -640,7 +737,7 @@ class IconicMemory:
 
     def is_seen(self, object_id) -> bool:
         """Was ``object_id`` in the last percept (whole or partial)? False when it is not remembered."""
-        r = self._row.get(check_object_id(object_id))
+        r = self._row_of(check_object_id(object_id))
         return r is not None and bool(self._status[r] == _SEEN or self._status[r] == _PART)
 
     def estimate_covariance(
@@ -658,10 +755,11 @@ class IconicMemory:
     def forget_ids(self, object_ids) -> None:
         """Drop several remembered objects at once (no event); every id must be remembered."""
         ids = [check_object_id(i) for i in object_ids]
-        missing = [i for i in ids if i not in self._row]
+        rows = [self._row_of(i) for i in ids]
+        missing = [i for i, r in zip(ids, rows) if r is None]
         if missing:
             raise ValueError(f"forget_ids: ids {missing} are not remembered")
-        self._remove_rows(np.array([self._row[i] for i in ids]))
+        self._remove_rows(np.array(rows, dtype=np.int64))
 
     def mark_task(self, object_ids, time: float) -> list[int]:
         """Iconic memory has no layers to keep task objects in: checks the arguments, changes
@@ -947,7 +1045,7 @@ class IconicMemory:
         z = apply(self._view2anchor, p)
         S = M @ C @ M.T
         events: list[MemoryEvent] = []
-        r = self._row.get(oid)
+        r = self._row_of(oid)
         new = r is None
         if r is not None:
             disp = z - self._P_ref[r]
@@ -979,7 +1077,6 @@ class IconicMemory:
             self._ids[r] = oid
             self._item[r] = item
             self._lut[oid] = r
-            self._row[oid] = r
             self._n += 1
             self._status[r] = _NOT
         if sense == "touch":
@@ -1011,6 +1108,47 @@ class IconicMemory:
         """Where a hand felt ``object_id`` (isotropic ``sigma`` m): see :meth:`observe_sensed`."""
         s = check_positive("sigma", sigma)
         return self.observe_sensed(object_id, p_in_view, s * s * np.eye(3), time, "touch", eye2world)
+
+
+def _expand(p: _Flags) -> list:
+    """A ``_Flags`` part as ``(key, kind, id, displacement, layer)`` tuples, in the order gathered."""
+    out: list = []
+    add = out.append
+    news = np.nonzero(p.flags)[0]
+    disp = [None] * len(news) if p.disp is None else p.disp[news].tolist()
+    for f, oid, d in zip(p.flags[news].tolist(), p.ids[news].tolist(), disp):
+        key = oid * _STRIDE
+        if f & _k.F_FIRST:
+            add((key + _O_FIRST, _FIRST, oid, None, None))
+        if f & _k.F_AGAIN:
+            add((key + _O_AGAIN, _AGAIN, oid, None, None))
+        if f & _k.F_MOVED:
+            add((key + _O_MOVED, _MOVED, oid, d, None))
+        if f & _k.F_PARTIAL:
+            add((key + _O_PARTIAL, _PARTIAL, oid, None, None))
+        if f & _k.F_LOST:
+            add((key + _O_LOST, _LOST, oid, None, None))
+        if f & _k.F_OCCLUDED:
+            add((key + _O_OCCL, _OCCL, oid, None, None))
+        elif f & _k.F_ABSENT:
+            add((key + _O_ABSENT, _ABSENT, oid, None, None))
+        if f & _k.F_FORGOT:
+            add((key + _O_FORGOT, _FORGOT, oid, None, "iconic"))
+    return out
+
+
+def _merge_events(t: float, agent, keep: list, sent: list, later: list) -> list[MemoryEvent]:
+    """The look's events in order: the ``sent`` ones where ``keep``, the ``later`` ones (``(kind
+    order, id, layer, displacement)``) made now elsewhere."""
+    it_sent, it_later = iter(sent), iter(later)
+    out = []
+    for kept in keep:
+        if kept:
+            out.append(next(it_sent))
+        else:
+            k, oid, layer, d = next(it_later)
+            out.append(MemoryEvent(t, _KIND_OF_ORDER[k], oid, agent, layer, d))
+    return out
 
 
 def clear_sensed(sensed: dict, ids) -> None:

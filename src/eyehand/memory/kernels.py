@@ -505,3 +505,113 @@ def query_image(rows, P_view, id_img, depth_img, cam, margin, in_view_out, cover
             i = min(int(math.floor(cx + fx * x / y)), width - 1)
             j = min(int(math.floor(cy - fy * z / y)), height - 1)
             covered_out[q] = id_img[j, i] != 0 and depth_img[j, i] < y - margin
+
+
+F_FORGOT = 128  # forgotten (by the store's own limits)
+
+
+@numba.njit(cache=True, nogil=True)
+def gather_events(f_seen, ids_seen, disp_seen, f_unseen, ids_unseen, f_forgot, ids_forgot, bit_order, seg, mute):
+    """A look's events from its flags, in delivery order: by id, then kind (``bit_order[b]``, the
+    KIND_ORDER of flag bit ``1 << b``), ties in the order gathered (seen rows, unseen rows,
+    forgotten rows; within a row by bit). ``F_OCCLUDED`` excludes ``F_ABSENT``.
+
+    Returns ``(kind_order, ids, disp, keep)`` (m,) each: ``disp`` the flagged row's displacement
+    for every event of a seen row (NaN otherwise); ``keep`` False for the events about body
+    segments (``seg[id]`` nonzero) when ``mute``.
+    """
+    cap = 8 * (len(f_seen) + len(f_unseen) + len(f_forgot))
+    key = np.empty(cap, dtype=np.int64)
+    kind = np.empty(cap, dtype=np.int64)
+    oid = np.empty(cap, dtype=np.int64)
+    disp = np.empty(cap, dtype=np.float64)
+    m = 0
+    for part in range(3):
+        fl = f_seen if part == 0 else (f_unseen if part == 1 else f_forgot)
+        ids = ids_seen if part == 0 else (ids_unseen if part == 1 else ids_forgot)
+        for j in range(len(fl)):
+            f = fl[j]
+            if f == 0:
+                continue
+            i = ids[j]
+            for b in range(8):
+                bit = 1 << b
+                if (f & bit) == 0:
+                    continue
+                if bit == F_ABSENT and (f & F_OCCLUDED) != 0:
+                    continue
+                key[m] = i * 16 + bit_order[b]
+                kind[m] = bit_order[b]
+                oid[m] = i
+                disp[m] = disp_seen[j] if part == 0 else np.nan
+                m += 1
+    order = np.argsort(key[:m], kind="mergesort")
+    k_out = np.empty(m, dtype=np.int64)
+    i_out = np.empty(m, dtype=np.int64)
+    d_out = np.empty(m, dtype=np.float64)
+    keep = np.empty(m, dtype=np.bool_)
+    for q in range(m):
+        s = order[q]
+        k_out[q] = kind[s]
+        i = oid[s]
+        i_out[q] = i
+        d_out[q] = disp[s]
+        keep[q] = not (mute and i < len(seg) and seg[i] != 0)
+    return k_out, i_out, d_out, keep
+
+
+@numba.njit(cache=True, nogil=True)
+def compact_rows(rows, n, ids, P_anchor, P_view, P_ref, U_anchor, time, dist, pix, status, S_ref, S_est, item, ref_cut):
+    """Drop ``rows`` from the first ``n`` rows of the store's arrays, the others moved up in order
+    (as ``arr[:m] = arr[:n][keep]``). Returns the new count ``m``."""
+    keep = np.ones(n, dtype=np.bool_)
+    for r in rows:
+        keep[r] = False
+    m = 0
+    for r in range(n):
+        if not keep[r]:
+            continue
+        if m != r:
+            ids[m] = ids[r]
+            time[m] = time[r]
+            dist[m] = dist[r]
+            pix[m] = pix[r]
+            status[m] = status[r]
+            item[m] = item[r]
+            ref_cut[m] = ref_cut[r]
+            for a in range(3):
+                P_anchor[m, a] = P_anchor[r, a]
+                P_view[m, a] = P_view[r, a]
+                P_ref[m, a] = P_ref[r, a]
+                U_anchor[m, a] = U_anchor[r, a]
+                for b in range(3):
+                    S_ref[m, a, b] = S_ref[r, a, b]
+                    S_est[m, a, b] = S_est[r, a, b]
+        m += 1
+    return m
+
+
+@numba.njit(cache=True, nogil=True)
+def rigid_ok(T, tol):
+    """The test of ``validate.check_rigid_transform`` on a float64 (4, 4) array, the same
+    arithmetic: finite, last row (0, 0, 0, 1), rows of the rotation orthonormal within ``tol``,
+    determinant > 0."""
+    for i in range(4):
+        for j in range(4):
+            if not math.isfinite(T[i, j]):
+                return False
+    if not (T[3, 0] == 0.0 and T[3, 1] == 0.0 and T[3, 2] == 0.0 and T[3, 3] == 1.0):
+        return False
+    a, b, c = T[0, 0], T[0, 1], T[0, 2]
+    d, e, f = T[1, 0], T[1, 1], T[1, 2]
+    g, h, i = T[2, 0], T[2, 1], T[2, 2]
+    if (
+        abs(a * a + b * b + c * c - 1.0) > tol
+        or abs(d * d + e * e + f * f - 1.0) > tol
+        or abs(g * g + h * h + i * i - 1.0) > tol
+        or abs(a * d + b * e + c * f) > tol
+        or abs(a * g + b * h + c * i) > tol
+        or abs(d * g + e * h + f * i) > tol
+    ):
+        return False
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0.0

@@ -27,7 +27,7 @@ import numpy as np
 from ..validate import check_nonnegative, check_positive
 from . import kernels as _k
 from .base import REASONS, Belief, ViewQuery, check_object_id
-from .events import KIND_ORDER, EventKind, EventLog, MemoryEvent
+from .events import KIND_ORDER, EventKind, EventLog, LazyEvents, MemoryEvent
 from .iconic import IconicMemory, check_time, optional_limit
 from .uncertainty import PositionUncertainty
 
@@ -173,6 +173,10 @@ class LayeredMemory:
         self.ltm: dict[int, LayerEntry] = {}
         # ids in the store but no longer in the iconic layer (held by STM/LTM only): a small set
         self._outside: set[int] = set()
+        self._outside_ids: np.ndarray | None = _NONE  # _outside sorted, as an array (None: to make)
+        # a lower bound of the entries' ``refreshed`` per world layer (it only grows): no entry is
+        # older than the age limit while the bound is not (the age scan is skipped)
+        self._oldest = {"stm": np.inf, "ltm": np.inf}
         self._last: float | None = None
         self._task: set[int] = set()  # ids the agent's task names (mark_task)
 
@@ -193,10 +197,11 @@ class LayeredMemory:
     # ---------------------------------------------------------------- looks
     def observe(
         self, percept, time: float, eye2world: np.ndarray | None = None, view: ViewQuery | None = None
-    ) -> list[MemoryEvent]:
+    ) -> list[MemoryEvent] | LazyEvents:
         """Take in one look (see :meth:`IconicMemory.observe`), then promote and forget.
 
-        Returns the store's events followed by this memory's ``promoted``/``forgotten`` events.
+        Returns the store's events followed by this memory's ``promoted``/``forgotten`` events
+        (a :class:`LazyEvents` where the store's is one).
         """
         t = check_time("time", time)
         if self._last is not None and t < self._last:
@@ -206,7 +211,10 @@ class LayeredMemory:
         st = self.store
         ids_seen, items_seen, looked, in_scene = st.seen_in_cones(self.rules.look_cone, self.rules.scene_cone)
         if self._outside:  # seen: in the iconic layer again
+            before = len(self._outside)
             self._outside.difference_update(ids_seen.tolist())
+            if len(self._outside) != before:
+                self._outside_ids = None
         seen_items = set(items_seen.tolist())
         for layer in (self.stm, self.ltm):
             if len(layer) <= len(seen_items):
@@ -221,14 +229,22 @@ class LayeredMemory:
         reasons: dict[int, set[str]] = {i: {"looked_at"} for i in items_seen[looked].tolist()}
         scene = set(items_seen[in_scene].tolist())
         if self.rules.promote_moving:
-            for e in events:
-                if e.kind is EventKind.MOVED:
-                    reasons.setdefault(st.item_of(e.object_id), set()).add("moving")
+            for oid in st.moved_ids.tolist():  # the look's moved events (built or not)
+                reasons.setdefault(st.item_of(oid), set()).add("moving")
         task: set[int] = set()
         if self._task:  # task objects seen while LTM does not hold them: into LTM now
             task = {it for it in map(st.item_of, self._task.intersection(ids_seen.tolist())) if it not in self.ltm}
         mine: list[MemoryEvent] = []
+        stm_d, ltm_d = self.stm, self.ltm
         for item in sorted(reasons.keys() | scene | task):
+            if item in scene and item not in reasons and item not in task and item not in stm_d:
+                f = ltm_d.get(item)
+                if f is not None:  # seen again in the scene only: _promote's refresh, inline (the common case)
+                    f.refreshed = t
+                    f.rehearsals = max(f.rehearsals, 1)
+                    f.last_rehearsal = t
+                    f.reasons.add("scene")
+                    continue
             why = reasons.get(item, {"scene"} if item in scene else set())
             if item in task:
                 why = why | {"task"}
@@ -237,7 +253,7 @@ class LayeredMemory:
             self._promote(item, t, why, to_ltm=to_ltm, out=mine, stm=stm)
         mine += self._forget_by_limits(t)
         mine.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(mine)
+        self.events.emit_all(self.store.observed(mine))
         return events + mine
 
     def _first_layer(self, object_id: int) -> str:
@@ -261,6 +277,7 @@ class LayeredMemory:
             e = LayerEntry(oid, t, t, 1, set(reasons), t)
         elif e is None:
             e = self.stm[oid] = LayerEntry(oid, t, t, 1, set(reasons), t)
+            self._oldest["stm"] = min(self._oldest["stm"], t)
             out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="stm", reason=_why(reasons)))
         else:
             if t - e.last_rehearsal >= self.rules.rehearsal_interval:
@@ -272,6 +289,7 @@ class LayeredMemory:
             f = self.ltm.get(oid)
             if f is None:
                 self.ltm[oid] = LayerEntry(oid, t, t, e.rehearsals, set(e.reasons), e.last_rehearsal)
+                self._oldest["ltm"] = min(self._oldest["ltm"], t)
                 out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="ltm", reason=_why(reasons)))
             else:
                 f.refreshed = t
@@ -302,7 +320,7 @@ class LayeredMemory:
             self._promote(item, t, {"task"}, self.rules.reach_to_ltm, out, stm=not self.rules.reach_to_ltm)
         out += self._forget_by_limits(t)
         out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(out)
+        self.events.emit_all(self.store.observed(out))
         return now
 
     @property
@@ -336,7 +354,7 @@ class LayeredMemory:
         )
         out += self._forget_by_limits(t)  # capacities hold after every promotion
         out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(out)
+        self.events.emit_all(self.store.observed(out))
         return True
 
     def _forget_by_limits(self, t: float) -> list[MemoryEvent]:
@@ -346,7 +364,9 @@ class LayeredMemory:
         st = self.store
         # iconic layer (per stored id): by time since seen, then capacity by recency (ties: smaller id kept)
         ids, times, items = st.ids, st.last_seen, st.items
-        out_ids = np.array(sorted(self._outside), dtype=np.int64) if self._outside else _NONE
+        out_ids = self._outside_ids
+        if out_ids is None:
+            out_ids = self._outside_ids = np.array(sorted(self._outside), dtype=np.int64) if self._outside else _NONE
         r = self.retention["iconic"]
         left_rows = _k.leaving_iconic(
             ids,
@@ -357,14 +377,19 @@ class LayeredMemory:
             -1 if r.capacity is None else int(r.capacity),
         )
         left = ids[left_rows].tolist()
-        self._outside.update(left)
+        if left:
+            self._outside.update(left)
+            self._outside_ids = None
         left_layer = dict.fromkeys(left, "iconic")  # id -> the layer it left last
         dropped: dict[int, str] = {}  # item -> the world layer it left last
         for name, layer in (("stm", self.stm), ("ltm", self.ltm)):
             r = self.retention[name]
-            drop = [oid for oid, e in layer.items() if r.max_age is not None and t - e.refreshed > r.max_age]
-            for oid in drop:
-                del layer[oid]
+            drop = []
+            if r.max_age is not None and t - self._oldest[name] > r.max_age:
+                drop = [oid for oid, e in layer.items() if t - e.refreshed > r.max_age]
+                for oid in drop:
+                    del layer[oid]
+                self._oldest[name] = min((e.refreshed for e in layer.values()), default=np.inf)
             if r.capacity is not None and len(layer) > r.capacity:
                 ranked = sorted(layer.values(), key=lambda e: (-e.refreshed, -e.rehearsals, e.object_id))
                 for e in ranked[r.capacity :]:
@@ -375,12 +400,15 @@ class LayeredMemory:
         if not left and not dropped:
             return out
         # which stored ids lose their belief: outside the iconic layer, their item in no world layer
-        outside = self._outside
-        cand = [
-            (oid, int(it))
-            for oid, it in zip(ids.tolist(), items.tolist())
-            if oid in outside and (oid in left_layer or it in dropped)
-        ]
+        if dropped:
+            outside = self._outside
+            cand = [
+                (oid, int(it))
+                for oid, it in zip(ids.tolist(), items.tolist())
+                if oid in outside and (oid in left_layer or it in dropped)
+            ]
+        else:  # only the rows that left the iconic layer (all outside it now), in storage order
+            cand = list(zip(left, items[left_rows].tolist()))
         gone = [oid for oid, it in cand if it not in self.stm and it not in self.ltm]
         gone_set = set(gone)
         for oid in left:
@@ -399,6 +427,7 @@ class LayeredMemory:
                 )
         if gone:
             self._outside.difference_update(gone)
+            self._outside_ids = None
             st.forget_ids(gone)
         return out
 
@@ -410,7 +439,7 @@ class LayeredMemory:
         self._last = t
         out = self._forget_by_limits(t)
         out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(out)
+        self.events.emit_all(self.store.observed(out))
         return out
 
     # ---------------------------------------------------------------- queries
@@ -447,11 +476,13 @@ class LayeredMemory:
         self.store.forget(object_id)
         if object_id is None:
             self._outside.clear()
+            self._outside_ids = None
             self.stm.clear()
             self.ltm.clear()
             return
         oid = check_object_id(object_id)
         self._outside.discard(oid)
+        self._outside_ids = None
         item = self.store.item_of(oid)
         if item == oid or not any(self.store.item_of(i) == item for i in self.store.known_ids()):
             self.stm.pop(item, None)  # a body item stays while some of its segments are held
@@ -522,6 +553,7 @@ class LayeredMemory:
             return events
         self._last = t
         self._outside.discard(oid)
+        self._outside_ids = None
         item = self.store.item_of(oid)
         for layer in (self.stm, self.ltm):
             entry = layer.get(item)
@@ -532,7 +564,7 @@ class LayeredMemory:
             self._promote(item, t, {"reach_target"}, self.rules.reach_to_ltm, mine)
         mine += self._forget_by_limits(t)
         mine.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(mine)
+        self.events.emit_all(self.store.observed(mine))
         return events + mine
 
     def observe_heard(self, object_id, p_in_view, cov_in_view, time: float, eye2world=None) -> list:
