@@ -29,7 +29,7 @@ from ..validate import check_nonnegative, check_point, check_rigid_transform
 from .camera import Camera
 from .observation import Observation
 from .render import world2eye_from
-from .scan import DEFAULT_MIN_PIXELS, Scanner, _check_min_pixels, observation_table
+from .scan import DEFAULT_MIN_PIXELS, Scanner, _check_min_pixels
 
 VISIBILITY_STATES = ("visible", "outside_fov", "occluded", "too_small", "absent")
 
@@ -50,8 +50,9 @@ class Percept:
     ids : (H, W) int32 id image (row 0 = top, 0 = background)
     depth : (H, W) float32 view-axis depth, metres, +inf on background
     camera : Camera
-    pixel_counts : dict[int, int]
-        Every id in the image, specks included.
+    pixel_counts : Mapping[int, int]
+        Every id in the image, specks included (from :func:`perceive`: a read-only mapping
+        built into a dict on first use).
     min_pixels : int
     exclude_ids : tuple of int
         Objects not rendered (the agent's own head).
@@ -66,7 +67,7 @@ class Percept:
     ids: np.ndarray
     depth: np.ndarray
     camera: Camera
-    pixel_counts: dict = field(default_factory=dict)
+    pixel_counts: Mapping[int, int] = field(default_factory=dict)
     min_pixels: int = DEFAULT_MIN_PIXELS
     exclude_ids: tuple = ()
     elapsed_s: float = 0.0
@@ -183,10 +184,8 @@ def perceive(
     excl = tuple(int(i) for i in exclude_ids)
     t0 = _time.perf_counter()
     ids, depth = renderer.render(scene, T, excl)
-    oids, box, dep, cut = (scanner or Scanner()).boxes_and_cuts(ids, depth)
-    obs = observation_table(oids, box, dep, renderer.camera, t, mp, cut=cut)
+    obs, counts = (scanner or Scanner()).look(ids, depth, renderer.camera, t, mp)
     elapsed = _time.perf_counter() - t0
-    counts = dict(zip(oids.tolist(), box[:, 0].tolist()))
     return Percept(t, T, obs, ids, depth, renderer.camera, counts, mp, excl, elapsed)
 
 

@@ -397,7 +397,18 @@ def render_kernel(
     iz_near = 1.0 / near * (1.0 + 1e-12)
     nx = 1.0 / math.sqrt(1.0 + tx * tx)
     nz = 1.0 / math.sqrt(1.0 + tz * tz)
-    M = np.empty((3, 4))
+    w00 = world2eye[0, 0]
+    w01 = world2eye[0, 1]
+    w02 = world2eye[0, 2]
+    w03 = world2eye[0, 3]
+    w10 = world2eye[1, 0]
+    w11 = world2eye[1, 1]
+    w12 = world2eye[1, 2]
+    w13 = world2eye[1, 3]
+    w20 = world2eye[2, 0]
+    w21 = world2eye[2, 1]
+    w22 = world2eye[2, 2]
+    w23 = world2eye[2, 3]
     drawn = 0
     coarse = 0
     mid = 0
@@ -405,9 +416,9 @@ def render_kernel(
     # phase 1: cells -> candidate bitmap
     for k in range(cells.shape[0]):
         ex = cells[k, 0]
-        qx = world2eye[0, 0] * ex + world2eye[0, 1] * cells[k, 1] + world2eye[0, 2] * cells[k, 2] + world2eye[0, 3]
-        qy = world2eye[1, 0] * ex + world2eye[1, 1] * cells[k, 1] + world2eye[1, 2] * cells[k, 2] + world2eye[1, 3]
-        qz = world2eye[2, 0] * ex + world2eye[2, 1] * cells[k, 1] + world2eye[2, 2] * cells[k, 2] + world2eye[2, 3]
+        qx = w00 * ex + w01 * cells[k, 1] + w02 * cells[k, 2] + w03
+        qy = w10 * ex + w11 * cells[k, 1] + w12 * cells[k, 2] + w13
+        qz = w20 * ex + w21 * cells[k, 1] + w22 * cells[k, 2] + w23
         R = cells[k, 3] * 1.000001 + 1e-9
         if (
             (qx - tx * qy) * nx > R
@@ -428,6 +439,9 @@ def render_kernel(
         for q in range(cell_start[k], cell_start[k + 1]):
             s = members[q]
             marks[s >> 6] |= np.int64(1) << (s & 63)
+    for e in range(excl.shape[0]):  # excluded slots are no candidates
+        s = excl[e]
+        marks[s >> 6] &= ~(np.int64(1) << (s & 63))
     # phase 2: candidates in slot order
     nslots = slots.shape[0]
     for w in range(marks.shape[0]):
@@ -441,20 +455,14 @@ def render_kernel(
             s = w * 64 + bit
             if s >= nslots:
                 break
-            skip = False
-            for e in range(excl.shape[0]):
-                if excl[e] == s:
-                    skip = True
-            if skip:
-                continue
             # cheap test on the world-frame sphere (9 products, not the 48 of object -> eye):
             # rejects only what is out by a margin, the exact test below decides the rest
             wx = wspheres[s, 0]
             wy = wspheres[s, 1]
             wz = wspheres[s, 2]
-            ccx = world2eye[0, 0] * wx + world2eye[0, 1] * wy + world2eye[0, 2] * wz + world2eye[0, 3]
-            ccy = world2eye[1, 0] * wx + world2eye[1, 1] * wy + world2eye[1, 2] * wz + world2eye[1, 3]
-            ccz = world2eye[2, 0] * wx + world2eye[2, 1] * wy + world2eye[2, 2] * wz + world2eye[2, 3]
+            ccx = w00 * wx + w01 * wy + w02 * wz + w03
+            ccy = w10 * wx + w11 * wy + w12 * wz + w13
+            ccz = w20 * wx + w21 * wy + w22 * wz + w23
             rad = wspheres[s, 3] * 1.00001 + 1e-9
             if (
                 (ccx - tx * ccy) * nx > rad
@@ -479,15 +487,23 @@ def render_kernel(
                     use_box = rpx < lod_px
                     use_mid = not use_box and rpx < mid_px
             # object -> eye
-            for r in range(3):
-                for c in range(4):
-                    acc = 0.0
-                    for k in range(4):
-                        acc += world2eye[r, k] * poses[s, k, c]
-                    M[r, c] = acc
-            ccx = M[0, 0] * spheres[s, 0] + M[0, 1] * spheres[s, 1] + M[0, 2] * spheres[s, 2] + M[0, 3]
-            ccy = M[1, 0] * spheres[s, 0] + M[1, 1] * spheres[s, 1] + M[1, 2] * spheres[s, 2] + M[1, 3]
-            ccz = M[2, 0] * spheres[s, 0] + M[2, 1] * spheres[s, 1] + M[2, 2] * spheres[s, 2] + M[2, 3]
+            # in scalars the compiler keeps in registers (an array's loads are repeated per vertex
+            # for fear of aliasing); the same sums in the same order, so the same bits
+            m00 = 0.0 + w00 * poses[s, 0, 0] + w01 * poses[s, 1, 0] + w02 * poses[s, 2, 0] + w03 * poses[s, 3, 0]
+            m01 = 0.0 + w00 * poses[s, 0, 1] + w01 * poses[s, 1, 1] + w02 * poses[s, 2, 1] + w03 * poses[s, 3, 1]
+            m02 = 0.0 + w00 * poses[s, 0, 2] + w01 * poses[s, 1, 2] + w02 * poses[s, 2, 2] + w03 * poses[s, 3, 2]
+            m03 = 0.0 + w00 * poses[s, 0, 3] + w01 * poses[s, 1, 3] + w02 * poses[s, 2, 3] + w03 * poses[s, 3, 3]
+            m10 = 0.0 + w10 * poses[s, 0, 0] + w11 * poses[s, 1, 0] + w12 * poses[s, 2, 0] + w13 * poses[s, 3, 0]
+            m11 = 0.0 + w10 * poses[s, 0, 1] + w11 * poses[s, 1, 1] + w12 * poses[s, 2, 1] + w13 * poses[s, 3, 1]
+            m12 = 0.0 + w10 * poses[s, 0, 2] + w11 * poses[s, 1, 2] + w12 * poses[s, 2, 2] + w13 * poses[s, 3, 2]
+            m13 = 0.0 + w10 * poses[s, 0, 3] + w11 * poses[s, 1, 3] + w12 * poses[s, 2, 3] + w13 * poses[s, 3, 3]
+            m20 = 0.0 + w20 * poses[s, 0, 0] + w21 * poses[s, 1, 0] + w22 * poses[s, 2, 0] + w23 * poses[s, 3, 0]
+            m21 = 0.0 + w20 * poses[s, 0, 1] + w21 * poses[s, 1, 1] + w22 * poses[s, 2, 1] + w23 * poses[s, 3, 1]
+            m22 = 0.0 + w20 * poses[s, 0, 2] + w21 * poses[s, 1, 2] + w22 * poses[s, 2, 2] + w23 * poses[s, 3, 2]
+            m23 = 0.0 + w20 * poses[s, 0, 3] + w21 * poses[s, 1, 3] + w22 * poses[s, 2, 3] + w23 * poses[s, 3, 3]
+            ccx = m00 * spheres[s, 0] + m01 * spheres[s, 1] + m02 * spheres[s, 2] + m03
+            ccy = m10 * spheres[s, 0] + m11 * spheres[s, 1] + m12 * spheres[s, 2] + m13
+            ccz = m20 * spheres[s, 0] + m21 * spheres[s, 1] + m22 * spheres[s, 2] + m23
             rad = spheres[s, 3] * 1.000001
             # signed distances to the frustum planes (positive = outside)
             dR = (ccx - tx * ccy) * nx
@@ -531,9 +547,9 @@ def render_kernel(
                 fn = slots[s, 11]
             for v in range(vn):  # PF, PI rows: the object's own vertices (its faces index only them)
                 gv = v0 + v
-                x = M[0, 0] * V[gv, 0] + M[0, 1] * V[gv, 1] + M[0, 2] * V[gv, 2] + M[0, 3]
-                y = M[1, 0] * V[gv, 0] + M[1, 1] * V[gv, 1] + M[1, 2] * V[gv, 2] + M[1, 3]
-                z = M[2, 0] * V[gv, 0] + M[2, 1] * V[gv, 1] + M[2, 2] * V[gv, 2] + M[2, 3]
+                x = m00 * V[gv, 0] + m01 * V[gv, 1] + m02 * V[gv, 2] + m03
+                y = m10 * V[gv, 0] + m11 * V[gv, 1] + m12 * V[gv, 2] + m13
+                z = m20 * V[gv, 0] + m21 * V[gv, 1] + m22 * V[gv, 2] + m23
                 PF[v, 0] = x
                 PF[v, 1] = y
                 PF[v, 2] = z

@@ -127,6 +127,7 @@ class BuiltinRenderer:
         self._scene = scene
         self._excluded = None
         self._excl = np.zeros(0, dtype=np.int64)
+        self._excl_cache: dict[tuple, np.ndarray] = {}  # exclusion -> slots, this geometry version
 
     def render(self, scene, eye2world, exclude_ids=(), out=None):
         """Render ``scene`` from ``eye2world`` (4, 4); return ``(ids, depth)``.
@@ -153,9 +154,14 @@ class BuiltinRenderer:
         ids, depth = _check_out(out, self.camera)
         if scene is not self._scene or scene.geometry_version != self._version:
             self._prepare(scene)
-        excl = tuple(exclude_ids)
+        excl = exclude_ids if type(exclude_ids) is tuple else tuple(exclude_ids)
         if excl != self._excluded:
-            self._excl = np.flatnonzero(scene.slot_mask(excl)).astype(np.int64)
+            slots = self._excl_cache.get(excl)
+            if slots is None:
+                slots = np.flatnonzero(scene.slot_mask(excl)).astype(np.int64)
+                if len(self._excl_cache) < 4096:  # one per agent's head, kept per geometry version
+                    self._excl_cache[excl] = slots
+            self._excl = slots
             self._excluded = excl
         ix = scene.spatial_index()
         while True:

@@ -181,6 +181,7 @@ class Scanner:
         self.out_box = np.zeros((c // 2, 5), dtype=np.int64)
         self.out_depth = np.zeros((c // 2, 2), dtype=np.float64)
         self.out_cut = np.zeros((c // 2, 6), dtype=np.int64)
+        self._prm = np.array([COVER_DEPTH_MARGIN_M, 1.0, 1.0, 0.0, 0.0, COVER_TOLERANCE_PX, EXTENT_FRACTION, 0.0])
 
     def boxes(self, ids: np.ndarray, depth: np.ndarray):
         """Per-id stats: ``(ids (n,), box (n, 5) [count, x_min, x_max, y_min, y_max],
@@ -199,6 +200,49 @@ class Scanner:
             self._alloc(len(self.out_ids) * 2)
         order = np.argsort(self.out_ids[:n], kind="stable")
         return (self.out_ids[:n][order], self.out_box[:n][order], self.out_depth[:n][order], self.out_cut[:n][order])
+
+    def look(
+        self, ids: np.ndarray, depth: np.ndarray, camera: Camera, time: float, min_pixels: int = DEFAULT_MIN_PIXELS
+    ):
+        """One look's :class:`ObservationTable` (with the estimate quality) and every id's
+        :class:`PixelCounts`, from one numba call (the same numbers as :meth:`boxes_and_cuts`
+        then :func:`observation_table`)."""
+        _check_images(ids, depth)
+        prm = self._prm
+        prm[0] = COVER_DEPTH_MARGIN_M
+        prm[1] = camera.fx
+        prm[2] = camera.fy
+        prm[3] = camera.cx
+        prm[4] = camera.cy
+        while True:
+            n, all_ids, all_counts, oids, box, dep, sph, flags, seen, sigma = look_kernel(
+                ids,
+                depth,
+                self.keys,
+                self.tab,
+                self.out_ids,
+                self.out_box,
+                self.out_depth,
+                self.out_cut,
+                prm,
+                min_pixels,
+            )
+            if n >= 0:
+                break
+            self._alloc(len(self.out_ids) * 2)
+        table = ObservationTable(
+            oids,
+            sph,
+            box[:, 0],
+            time,
+            box=box,
+            depth_range=dep,
+            focal=(camera.fx, camera.fy),
+            cut=flags,
+            outline_seen=seen,
+            sigma=sigma,
+        )
+        return table, PixelCounts(all_ids, all_counts)
 
 
 def _check_images(ids, depth) -> None:
@@ -277,6 +321,99 @@ def quality_of_boxes(box, dep, cut, width, height, fx, fy, tol, k, flags, seen, 
         sigma[r, 0] = sx
         sigma[r, 1] = sy
         sigma[r, 2] = sz
+
+
+@numba.njit(cache=True, nogil=True)
+def look_kernel(ids, depth, keys, tab, out_ids, out_box, out_depth, out_cut, prm, min_pixels):
+    """One look's scan and packaging in one call: :func:`scan_kernel`, the rows sorted by id,
+    the speck filter, :func:`spherical_of_boxes` and :func:`quality_of_boxes` (the same
+    arithmetic as the separate steps, so the same bits).
+
+    ``prm`` (8,) float64: margin, fx, fy, cx, cy, cover tolerance (px), extent fraction, unused.
+    Returns ``n`` (-1: the table is too small, the other outputs empty), then every id's
+    ``all_ids`` (n,) int64 and ``all_counts`` (n,) int64 in increasing id order, then the rows of
+    the ids of at least ``min_pixels`` pixels: ``oids`` (m,) int64, ``box`` (m, 5) int64,
+    ``dep`` (m, 2) float64, ``sph`` (m, 3), ``flags`` (m,) int64, ``seen`` (m,), ``sigma`` (m, 3).
+    """
+    H, W = ids.shape
+    n = scan_kernel(ids, depth, keys, tab, out_ids, out_box, out_depth, out_cut, prm[0])
+    nn = max(n, 0)
+    order = np.argsort(out_ids[:nn])  # ids are distinct: any sort gives the stable order
+    all_ids = np.empty(nn, dtype=np.int64)
+    all_counts = np.empty(nn, dtype=np.int64)
+    m = 0
+    for r in range(nn):
+        q = order[r]
+        all_ids[r] = out_ids[q]
+        c = out_box[q, 0]
+        all_counts[r] = c
+        if c >= min_pixels:
+            m += 1
+    oids = np.empty(m, dtype=np.int64)
+    box = np.empty((m, 5), dtype=np.int64)
+    dep = np.empty((m, 2), dtype=np.float64)
+    cut = np.empty((m, 6), dtype=np.int64)
+    k = 0
+    for r in range(nn):
+        q = order[r]
+        if out_box[q, 0] < min_pixels:
+            continue
+        oids[k] = out_ids[q]
+        for c in range(5):
+            box[k, c] = out_box[q, c]
+        dep[k, 0] = out_depth[q, 0]
+        dep[k, 1] = out_depth[q, 1]
+        for c in range(6):
+            cut[k, c] = out_cut[q, c]
+        k += 1
+    sph = np.empty((m, 3))
+    flags = np.zeros(m, dtype=np.int64)
+    seen = np.ones(m)
+    sigma = np.zeros((m, 3))
+    spherical_of_boxes(box, dep, prm[1], prm[2], prm[3], prm[4], sph)
+    quality_of_boxes(box, dep, cut, W, H, prm[1], prm[2], np.int64(prm[5]), prm[6], flags, seen, sigma)
+    return n, all_ids, all_counts, oids, box, dep, sph, flags, seen, sigma
+
+
+class PixelCounts(Mapping):
+    """Every id's pixel count in one look, read as a ``dict[int, int]`` (built on first use:
+    most looks are never asked)."""
+
+    __slots__ = ("_counts", "_dict", "_ids")
+
+    def __init__(self, ids: np.ndarray, counts: np.ndarray) -> None:
+        self._ids = ids
+        self._counts = counts
+        self._dict: dict[int, int] | None = None
+
+    def _d(self) -> dict[int, int]:
+        d = self._dict
+        if d is None:
+            d = self._dict = dict(zip(self._ids.tolist(), self._counts.tolist()))
+        return d
+
+    def __getitem__(self, object_id) -> int:
+        return self._d()[object_id]
+
+    def get(self, object_id, default=None):
+        return self._d().get(object_id, default)
+
+    def __contains__(self, object_id) -> bool:
+        return object_id in self._d()
+
+    def __iter__(self):
+        return iter(self._d())
+
+    def __len__(self) -> int:
+        return len(self._ids)
+
+    def __eq__(self, other) -> bool:
+        return self._d() == other
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"PixelCounts({self._d()!r})"
 
 
 class ObservationTable(Mapping):
