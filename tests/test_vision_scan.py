@@ -234,3 +234,86 @@ def test_fast_observation_path_equals_the_constructor(rng):
     for k, i in enumerate(oid.tolist()):
         ref = Observation(i, sph[k, 1], sph[k, 2], sph[k, 0], 3.0, int(box[k, 0]))
         assert type(obs[i]) is Observation and obs[i] == ref and hash(obs[i]) == hash(ref)
+
+
+def reference_cuts(ids, depth, margin):
+    """Pixel by pixel, plain Python: the (6,) cut statistics of every id (Scanner.boxes_and_cuts)."""
+    H, W = ids.shape
+    out = {}
+    for y in range(H):
+        for x in range(W):
+            oid = int(ids[y, x])
+            if oid == 0:
+                continue
+            c = out.setdefault(oid, [W, -1, H, -1, 0, 0])
+            edge = cut = x in (0, W - 1) or y in (0, H - 1)
+            front = float(depth[y, x]) - margin
+            for dx, dy, k, val in ((-1, 0, 0, x), (1, 0, 1, x), (0, -1, 2, y), (0, 1, 3, y)):
+                xx, yy = x + dx, y + dy
+                if 0 <= xx < W and 0 <= yy < H and ids[yy, xx] != oid:
+                    edge = True
+                    if ids[yy, xx] != 0 and depth[yy, xx] < front:
+                        cut = True
+                        c[k] = min(c[k], val) if k in (0, 2) else max(c[k], val)
+            c[4] += edge
+            c[5] += edge and cut
+    return out
+
+
+def test_run_scan_equals_pixel_by_pixel_reference(rng):
+    """The scan visits runs of one id per row; its box, depth and cut statistics equal a plain
+    pixel-by-pixel pass on random images of blocks (long runs), specks and single-pixel rows."""
+    for trial in range(12):
+        H, W = int(rng.integers(1, 30)), int(rng.integers(1, 30))
+        ids = np.zeros((H, W), np.int32)
+        for _ in range(int(rng.integers(0, 12))):
+            y0, x0 = int(rng.integers(0, H)), int(rng.integers(0, W))
+            ids[y0 : y0 + int(rng.integers(1, 12)), x0 : x0 + int(rng.integers(1, 15))] = rng.integers(1, 7)
+        specks = rng.random(ids.shape) < 0.05
+        ids[specks] = rng.integers(0, 9, size=int(specks.sum()))
+        depth = rng.uniform(0.5, 3.0, size=ids.shape).astype(np.float32)
+        depth[ids == 0] = np.inf
+        margin = [0.0, 0.01, 0.5][trial % 3]
+        oid, box, dep, cut = Scanner(capacity=2).boxes_and_cuts(ids, depth, margin)
+        ref_box, ref_cut = reference_boxes(ids, depth), reference_cuts(ids, depth, margin)
+        assert oid.tolist() == sorted(ref_box) == sorted(ref_cut)
+        for k, i in enumerate(oid.tolist()):
+            assert tuple(box[k]) == ref_box[i][:5]
+            assert (dep[k, 0], dep[k, 1]) == ref_box[i][5:]
+            assert cut[k].tolist() == ref_cut[i]
+
+
+def test_look_equals_the_separate_steps(rng):
+    """Scanner.look (one numba call) gives the same arrays, bit for bit, as boxes_and_cuts then
+    observation_table, and the same pixel counts as a dict of every id."""
+    from eyehand.vision.scan import observation_table
+
+    cam = Camera(40, 30, 100, 80)
+    r = make_renderer("builtin", cam)
+    for trial in range(4):
+        s = random_view_scene(rng, 12)
+        ids, depth = r.render(s, EYE)
+        for mp in (1, 2, 5):
+            table, counts = Scanner(capacity=2).look(ids, depth, cam, 1.5, mp)
+            oid, box, dep, cut = Scanner().boxes_and_cuts(ids, depth)
+            ref = observation_table(oid, box, dep, cam, 1.5, mp, cut=cut)
+            for name in ("ids", "sph", "pixels", "box", "depth_range", "cut", "outline_seen", "sigma"):
+                a, b = getattr(table, name), getattr(ref, name)
+                assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == np.ascontiguousarray(b).tobytes()
+            assert list(table) == list(ref) and [table[i] for i in table] == [ref[i] for i in ref]
+            full = dict(zip(oid.tolist(), box[:, 0].tolist()))
+            assert counts == full and dict(counts) == full and len(counts) == len(full)
+            assert all(counts.get(i, 0) == full.get(i, 0) for i in range(0, 20))
+            assert (99999 in counts) is False and counts.get(99999, 0) == 0
+
+
+def test_perceive_pixel_counts_mapping():
+    cam = Camera(16, 12, 90, 60)
+    s = Scene()
+    a = s.add_box((0.4, 0.4, 0.4), transform(np.eye(3), (0.0, 2.0, 0.0)))
+    p = perceive(make_renderer("builtin", cam), s, EYE, 0.0)
+    ids = p.ids
+    assert p.pixel_counts[a] == int((ids == a).sum()) > 0 and p.pixel_counts.get(a + 1, 0) == 0
+    assert list(p.pixel_counts.items()) == [(a, int((ids == a).sum()))]
+    with pytest.raises(KeyError):
+        p.pixel_counts[a + 1]

@@ -178,7 +178,9 @@ def render_geometry(scene) -> dict:
     Keys: ``V`` (Nv, 3) float64 object-frame vertices (full detail, then every slot's 8 box
     corners, then the coarse meshes); ``F`` (Nf, 3) int32 global vertex indices in the same
     order; ``slots`` (N, 12) int64 (see :func:`eyehand.vision.raster.render_kernel`);
-    ``spheres`` (N, 4) object-frame bounding spheres; ``max_object_vertices``: the most vertices
+    ``spheres`` (N, 7) object-frame bounding spheres (centre, radius), then how far from the
+    centre each level's vertices reach (full detail, box, coarse mesh; at least the radius: the
+    box's corners and the coarse vertices may lie outside the sphere); ``max_object_vertices``: the most vertices
     of one object at any level (the size of the renderer's per-object vertex scratch);
     ``version``: the geometry version it was built at. The arrays are read-only.
     """
@@ -192,6 +194,20 @@ def render_geometry(scene) -> dict:
             hit = _build_geometry(scene, version)
             _GEOMETRY[scene] = hit
     return hit
+
+
+def _reach(V: np.ndarray, center: np.ndarray, start: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """(N,) the farthest of each slot's vertices ``V[start : start + count]`` from its sphere
+    centre (0 for a slot without vertices at that level)."""
+    out = np.zeros(len(start))
+    has = count > 0
+    if has.any():
+        c = count[has]
+        owner = np.repeat(np.flatnonzero(has), c)
+        rows = np.arange(int(c.sum())) + np.repeat(start[has] - (np.cumsum(c) - c), c)
+        d = np.linalg.norm(V[rows] - center[owner], axis=1)
+        np.maximum.at(out, owner, d)
+    return out
 
 
 def _build_geometry(scene, version: int) -> dict:
@@ -217,8 +233,19 @@ def _build_geometry(scene, version: int) -> dict:
         .astype(np.int64)
         .reshape(-1, 12)
     )
-    spheres = np.ascontiguousarray(np.column_stack([pk["center"], pk["radius"]]).reshape(-1, 4))
     V = np.ascontiguousarray(np.concatenate([pk["vertices"], pk["lod_vertices"], MV]))
+    reach = np.column_stack(
+        [
+            _reach(V, pk["center"], pk["v_start"], pk["v_count"]),
+            _reach(V, pk["center"], nv0 + 8 * ar, np.full(nobj, 8, dtype=np.int64)),
+            _reach(V, pk["center"], mid[:, 0], mid[:, 1]),
+        ]
+    )
+    spheres = np.ascontiguousarray(
+        np.column_stack([pk["center"], pk["radius"], np.maximum(reach, np.asarray(pk["radius"])[:, None])]).reshape(
+            -1, 7
+        )
+    )
     F = np.ascontiguousarray(np.concatenate([pk["faces"], pk["lod_faces"] + nv0, MF]), dtype=np.int32)
     most = max(int(pk["v_count"].max()) if nobj else 0, int(mid[:, 1].max()) if nobj else 0, 8)
     for a in (V, F, slots, spheres):

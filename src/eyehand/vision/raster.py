@@ -348,7 +348,8 @@ def render_kernel(
     slots : (N, 12) int64 per slot: v_start, v_count, f_start, f_count, id, closed,
         box v_start, box f_start (the box level: 8 vertices, 12 faces), then v_start, v_count,
         f_start, f_count of the coarse mesh
-    spheres : (N, 4) float64 bounding-sphere centre (object frame) and radius
+    spheres : (N, 7) float64 bounding-sphere centre (object frame) and radius, then the reach of
+        each level's vertices from the centre (full detail, box, coarse mesh: at least the radius)
     poses : (N, 4, 4) object2world; world2eye : (4, 4)
     cam : (9,) float64 fx, fy, cx, cy, near, far, lod_px, cull_px, mid_px (0 turns a rule off)
     PF : (n, 6) float64 scratch (view xyz, 1/y, u, v) of one object's vertices (n: the most of
@@ -397,6 +398,8 @@ def render_kernel(
     iz_near = 1.0 / near * (1.0 + 1e-12)
     nx = 1.0 / math.sqrt(1.0 + tx * tx)
     nz = 1.0 / math.sqrt(1.0 + tz * tz)
+    ngx = 1.0 / math.sqrt(1.0 + gx * gx)
+    ngz = 1.0 / math.sqrt(1.0 + gz * gz)
     w00 = world2eye[0, 0]
     w01 = world2eye[0, 1]
     w02 = world2eye[0, 2]
@@ -515,7 +518,8 @@ def render_kernel(
             if dR > rad or dL > rad or dT > rad or dB > rad or dN > rad or dF > rad:
                 continue
             drawn += 1
-            # a box's corners may stick out of the sphere: clip it like any border object
+            # wholly inside the frustum: no outcodes (the box and coarse levels reach beyond the sphere:
+            # they are tested with their own reach below)
             inside = (
                 dR < -rad
                 and dL < -rad
@@ -532,7 +536,9 @@ def render_kernel(
             vn = slots[s, 1]
             f0 = slots[s, 2]
             fn = slots[s, 3]
+            reach = spheres[s, 4]
             if use_box:
+                reach = spheres[s, 5]
                 coarse += 1
                 cull = True
                 v0 = slots[s, 6]
@@ -545,6 +551,20 @@ def render_kernel(
                 vn = slots[s, 9]
                 f0 = slots[s, 10]
                 fn = slots[s, 11]
+                reach = spheres[s, 6]
+            if not inside:
+                # every vertex of the level drawn lies beyond near, before far and inside the guard
+                # band: no face is clipped, so no outcodes; a face wholly beside the image has an
+                # empty pixel box, which _emit drops as the outcode test did
+                rr = reach * 1.000001 + 1e-9
+                inside = (
+                    dN < -rr
+                    and dF < -rr
+                    and (ccx - gx * ccy) * ngx < -rr
+                    and (-ccx - gx * ccy) * ngx < -rr
+                    and (ccz - gz * ccy) * ngz < -rr
+                    and (-ccz - gz * ccy) * ngz < -rr
+                )
             for v in range(vn):  # PF, PI rows: the object's own vertices (its faces index only them)
                 gv = v0 + v
                 x = m00 * V[gv, 0] + m01 * V[gv, 1] + m02 * V[gv, 2] + m03
