@@ -166,3 +166,42 @@ def test_index_follows_poses():
     s.set_poses(np.array([a]), transform(t=(0.5, 3, 0))[None])
     assert a in r.render(s, np.eye(4))[0]
     assert s.spatial_index()["version"] == s.pose_version
+
+
+def test_level_reach_bounds_every_vertex(crowd_scene):
+    """render_geometry's per-level reach (spheres[:, 4:7]) is the farthest vertex of that level
+    from the sphere centre (at least the radius): the renderer skips clipping on it."""
+    from eyehand.vision.lod import render_geometry
+
+    g = render_geometry(crowd_scene)
+    V, slots, sph = g["V"], g["slots"], g["spheres"]
+    assert sph.shape == (len(slots), 7)
+    rng = np.random.default_rng(5)
+    for s in rng.choice(len(slots), 300, replace=False).tolist() + [0, len(slots) - 1]:
+        for col, (v0, vn) in zip((4, 5, 6), ((slots[s, 0], slots[s, 1]), (slots[s, 6], 8), (slots[s, 8], slots[s, 9]))):
+            d = np.linalg.norm(V[v0 : v0 + vn] - sph[s, :3], axis=1)
+            far = max(float(d.max()) if vn else 0.0, float(sph[s, 3]))
+            assert sph[s, col] == far
+    assert (sph[:, 5] > sph[:, 3]).any()  # box corners do reach beyond the sphere
+
+
+def test_clip_free_path_draws_the_same_image(crowd_scene):
+    """Objects whose drawn level lies wholly inside near..far and the guard band skip outcodes and
+    clipping; with that path switched off (reach set huge) every image is the same, bit for bit,
+    with and without level of detail, including views from inside the crowd (near-plane clipping)."""
+    rng = np.random.default_rng(11)
+    views = _views(rng, 16, 77.5)
+    for lod in (True, False):
+        fast = make_renderer("builtin", Camera(), lod=lod)
+        slow = make_renderer("builtin", Camera(), lod=lod)
+        slow.render(crowd_scene, views[0])
+        sph = slow._spheres.copy()
+        sph[:, 4:7] = 1e12
+        slow._spheres = sph
+        drawn = 0
+        for e in views:
+            a, b = fast.render(crowd_scene, e)
+            c, d = slow.render(crowd_scene, e)
+            assert a.tobytes() == c.tobytes() and b.tobytes() == d.tobytes()
+            drawn += fast.objects_drawn
+        assert drawn > 16 * 50
