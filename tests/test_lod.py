@@ -205,3 +205,25 @@ def test_clip_free_path_draws_the_same_image(crowd_scene):
             assert a.tobytes() == c.tobytes() and b.tobytes() == d.tobytes()
             drawn += fast.objects_drawn
         assert drawn > 16 * 50
+
+
+def test_shared_meshes_equal_each_slots_own_copy(crowd_scene):
+    """render_geometry keeps one copy per distinct mesh and box; every slot's rows there are its
+    own packed vertices and faces (relative to its first vertex), bit for bit."""
+    from eyehand.vision.lod import render_geometry
+
+    g, pk = render_geometry(crowd_scene), crowd_scene.packed()
+    V, F, slots = g["V"], g["F"], g["slots"]
+    assert len(V) < len(pk["vertices"]) // 100  # a crowd's segments share a few dozen meshes
+    rng = np.random.default_rng(2)
+    for s in rng.choice(len(slots), 400, replace=False).tolist() + [0, len(slots) - 1]:
+        a, n, b, m = (int(pk[k][s]) for k in ("v_start", "v_count", "f_start", "f_count"))
+        v0, f0 = slots[s, 0], slots[s, 2]
+        assert slots[s, 1] == n and slots[s, 3] == m
+        assert V[v0 : v0 + n].tobytes() == pk["vertices"][a : a + n].tobytes()
+        np.testing.assert_array_equal(F[f0 : f0 + m].astype(np.int64) - v0, pk["faces"][b : b + m].astype(np.int64) - a)
+        v0, f0 = slots[s, 6], slots[s, 7]
+        assert V[v0 : v0 + 8].tobytes() == pk["lod_vertices"][8 * s : 8 * s + 8].tobytes()
+        np.testing.assert_array_equal(
+            F[f0 : f0 + 12].astype(np.int64) - v0, pk["lod_faces"][12 * s : 12 * s + 12].astype(np.int64) - 8 * s
+        )

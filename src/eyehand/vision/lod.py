@@ -140,7 +140,7 @@ def coarse_mesh(shape: str, params: dict):
 
 
 def pack_coarse(objects, v_base: int, f_base: int):
-    """The coarse level of every object in slot order.
+    """The coarse level of every object in slot order (objects of one shape share one copy).
 
     Returns ``(V (n, 3), F (m, 3) int32 global indices, columns (N, 4) int64)``: per slot the
     vertex start, vertex count, face start and face count of its coarse mesh (all 0 for a box
@@ -152,16 +152,20 @@ def pack_coarse(objects, v_base: int, f_base: int):
     Fs = []
     nv = v_base
     nf = f_base
+    placed: dict[int, tuple[int, int]] = {}  # one copy per coarse mesh (the shapes' cache shares them)
     for s, o in enumerate(objects):
         cm = coarse_mesh(o.shape, o.params)
         if cm is None:
             continue
         V, F = cm
-        cols[s] = (nv, len(V), nf, len(F))
-        Vs.append(V)
-        Fs.append(F + nv)
-        nv += len(V)
-        nf += len(F)
+        at = placed.get(id(V))
+        if at is None:
+            at = placed[id(V)] = (nv, nf)
+            Vs.append(V)
+            Fs.append(F + nv)
+            nv += len(V)
+            nf += len(F)
+        cols[s] = (at[0], len(V), at[1], len(F))
     V = np.concatenate(Vs) if Vs else np.zeros((0, 3))
     F = np.concatenate(Fs).astype(np.int32) if Fs else np.zeros((0, 3), np.int32)
     return V, F, cols
@@ -175,9 +179,10 @@ def render_geometry(scene) -> dict:
     """The builtin renderer's geometry of ``scene``, built once per ``geometry_version`` and
     shared read-only by every renderer of the scene (each agent's eye, lod or not).
 
-    Keys: ``V`` (Nv, 3) float64 object-frame vertices (full detail, then every slot's 8 box
-    corners, then the coarse meshes); ``F`` (Nf, 3) int32 global vertex indices in the same
-    order; ``slots`` (N, 12) int64 (see :func:`eyehand.vision.raster.render_kernel`);
+    Keys: ``V`` (Nv, 3) float64 object-frame vertices (the distinct full-detail meshes, then the
+    distinct boxes' 8 corners, then the distinct coarse meshes: slots of one shape share rows);
+    ``F`` (Nf, 3) int32 global vertex indices in the same order; ``slots`` (N, 12) int64 (see
+    :func:`eyehand.vision.raster.render_kernel`);
     ``spheres`` (N, 7) object-frame bounding spheres (centre, radius), then how far from the
     centre each level's vertices reach (full detail, box, coarse mesh; at least the radius: the
     box's corners and the coarse vertices may lie outside the sphere); ``max_object_vertices``: the most vertices
@@ -206,38 +211,99 @@ def _reach(V: np.ndarray, center: np.ndarray, start: np.ndarray, count: np.ndarr
         owner = np.repeat(np.flatnonzero(has), c)
         rows = np.arange(int(c.sum())) + np.repeat(start[has] - (np.cumsum(c) - c), c)
         d = np.linalg.norm(V[rows] - center[owner], axis=1)
-        np.maximum.at(out, owner, d)
+        out[has] = np.maximum.reduceat(d, np.cumsum(c) - c)  # rows are grouped by slot
     return out
+
+
+def _share_full(objects, pk):
+    """The full-detail meshes, one copy per distinct mesh (a crowd's thousands of body segments
+    have a dozen shapes: a few kilobytes that stay in cache instead of megabytes).
+
+    Returns ``(V, F, v_start, f_start)``: the distinct meshes' vertices and faces (global
+    indices) and each slot's start rows in them; the same values, in the same order, as the
+    slot's own copy, so the same image.
+    """
+    PV, PF = pk["vertices"], pk["faces"]
+    vs, vc, fs, fc = (np.asarray(pk[k], dtype=np.int64) for k in ("v_start", "v_count", "f_start", "f_count"))
+    v_start = np.zeros(len(vs), dtype=np.int64)
+    f_start = np.zeros(len(vs), dtype=np.int64)
+    by_mesh: dict[int, tuple[int, int]] = {}  # id of an object's mesh -> its copy's starts
+    by_bytes: dict[tuple[bytes, bytes], tuple[int, int]] = {}
+    Vs, Fs = [], []
+    nv = nf = 0
+    for s, o in enumerate(objects):
+        at = by_mesh.get(id(o.mesh))
+        if at is None:
+            a, n, b, m = int(vs[s]), int(vc[s]), int(fs[s]), int(fc[s])
+            verts, faces = PV[a : a + n], PF[b : b + m] - a
+            key = (verts.tobytes(), faces.tobytes())
+            at = by_bytes.get(key)
+            if at is None:
+                at = by_bytes[key] = (nv, nf)
+                Vs.append(verts)
+                Fs.append(faces + nv)
+                nv += n
+                nf += m
+            by_mesh[id(o.mesh)] = at
+        v_start[s], f_start[s] = at
+    V = np.concatenate(Vs) if Vs else np.zeros((0, 3))
+    F = np.concatenate(Fs).astype(np.int32) if Fs else np.zeros((0, 3), np.int32)
+    return V, F, v_start, f_start
+
+
+def _share_boxes(pk, v_base: int, f_base: int):
+    """The box level, one copy per distinct box (bit for bit equal corners): ``(V (8 k, 3),
+    F (12 k, 3) global indices, v_start (N,), f_start (N,))``."""
+    n = len(pk["ids"])
+    LV = np.ascontiguousarray(pk["lod_vertices"]).reshape(n, 24)
+    if n == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int32), z, z
+    seen: dict[bytes, int] = {}
+    k = np.empty(n, dtype=np.int64)  # each slot's distinct box
+    order: list[int] = []
+    for s in range(n):
+        key = LV[s].tobytes()
+        j = seen.get(key)
+        if j is None:
+            j = seen[key] = len(order)
+            order.append(s)
+        k[s] = j
+    V = LV[order].reshape(-1, 3)
+    # every slot's 12 box faces are one pattern (indices 0..7 into its corners)
+    F = np.asarray(pk["lod_faces"][:12], dtype=np.int64)[None] + 8 * np.arange(len(order))[:, None, None]
+    return V, (F.reshape(-1, 3) + v_base).astype(np.int32), v_base + 8 * k, f_base + 12 * k
 
 
 def _build_geometry(scene, version: int) -> dict:
     pk = scene.packed()
-    nv0, nf0, nobj = len(pk["vertices"]), len(pk["faces"]), len(pk["ids"])
-    nlod = len(pk["lod_vertices"])
-    ar = np.arange(nobj, dtype=np.int64)
-    MV, MF, mid = pack_coarse(scene.objects, nv0 + nlod, nf0 + 12 * nobj)
+    nobj = len(pk["ids"])
+    FV, FF, v_start, f_start = _share_full(scene.objects, pk)
+    BV, BF, box_v, box_f = _share_boxes(pk, len(FV), len(FF))
+    nv0, nf0 = len(FV) + len(BV), len(FF) + len(BF)
+    MV, MF, mid = pack_coarse(scene.objects, nv0, nf0)
     slots = np.ascontiguousarray(
         np.column_stack(
             [
-                pk["v_start"],
+                v_start,
                 pk["v_count"],
-                pk["f_start"],
+                f_start,
                 pk["f_count"],
                 pk["ids"],
                 pk["closed"],
-                nv0 + 8 * ar,
-                nf0 + 12 * ar,
+                box_v,
+                box_f,
                 mid,
             ]
         )
         .astype(np.int64)
         .reshape(-1, 12)
     )
-    V = np.ascontiguousarray(np.concatenate([pk["vertices"], pk["lod_vertices"], MV]))
+    V = np.ascontiguousarray(np.concatenate([FV, BV, MV]))
     reach = np.column_stack(
         [
-            _reach(V, pk["center"], pk["v_start"], pk["v_count"]),
-            _reach(V, pk["center"], nv0 + 8 * ar, np.full(nobj, 8, dtype=np.int64)),
+            _reach(V, pk["center"], slots[:, 0], slots[:, 1]),
+            _reach(V, pk["center"], slots[:, 6], np.full(nobj, 8, dtype=np.int64)),
             _reach(V, pk["center"], mid[:, 0], mid[:, 1]),
         ]
     )
@@ -246,7 +312,7 @@ def _build_geometry(scene, version: int) -> dict:
             -1, 7
         )
     )
-    F = np.ascontiguousarray(np.concatenate([pk["faces"], pk["lod_faces"] + nv0, MF]), dtype=np.int32)
+    F = np.ascontiguousarray(np.concatenate([FF, BF, MF]), dtype=np.int32)
     most = max(int(pk["v_count"].max()) if nobj else 0, int(mid[:, 1].max()) if nobj else 0, 8)
     for a in (V, F, slots, spheres):
         a.setflags(write=False)

@@ -343,8 +343,8 @@ def render_kernel(
 
     Parameters (few, because numba's dispatch cost grows with the argument count)
     ----------
-    V : (Nv, 3) float64 object-frame vertices (full detail, then every slot's 8 box corners);
-    F : (Nf, 3) int32 global vertex indices (full detail, then every slot's 12 box faces)
+    V : (Nv, 3) float64 object-frame vertices of every level (slots of one shape may share rows);
+    F : (Nf, 3) int32 global vertex indices (a slot's faces index only its level's vertex rows)
     slots : (N, 12) int64 per slot: v_start, v_count, f_start, f_count, id, closed,
         box v_start, box f_start (the box level: 8 vertices, 12 faces), then v_start, v_count,
         f_start, f_count of the coarse mesh
