@@ -11,7 +11,6 @@ out of everything that feeds decisions).
 from __future__ import annotations
 
 import os
-import threading
 from collections.abc import Callable, Hashable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -49,7 +48,6 @@ from .sounds import SoundField
 from .telemetry import Telemetry
 
 STAGES = ("vision", "memory", "behaviour", "motion", "scene", "hearing")
-PERCEIVE_CHUNK = 4  # views per job on the render threads: small, so memory work starts early
 GRASP_CONTACT_M = 0.03  # a closing hand holds an object when its palm is this close to the object's surface
 SUPPORT_SLACK_M = 0.03  # a released object settles on a surface at most this far below its base
 SET_DOWN_DB = 60.0  # a glass set down on a table, dB SPL at 1 m (a clink; bar-clink's barman sets it down at 70)
@@ -143,15 +141,11 @@ class World:
                 f"got renderer {self._eyes.kind!r}"
             )
         self.threads = threads
-        # one set of eyes per worker thread (taken by each on its first view)
-        self._worker_eyes = [Eyes(renderer, camera) for _ in range(threads if threads > 1 else 0)]
-        self._eyes_free: list[Eyes] = []
-        self._thread_eyes = threading.local()
-        self._eyes_lock = threading.Lock()
+        self._worker_eyes = [Eyes(renderer, camera) for _ in range(threads - 1)]
         self._pool: ThreadPoolExecutor | None = None
         self.render_seconds = 0.0
-        """Wall seconds of all renders and scans so far, added over the threads (the renders'
-        own cost; ``stage_seconds["vision"]`` is what the simulation waited for them)."""
+        """Wall seconds of all renders and scans so far, added over the threads (the renders' own
+        cost; ``stage_seconds["vision"]`` is the stage's wall time)."""
         self.script = Script(self)
         self.sounds = SoundField()
         self._lights = True  # vision off for everyone (lights out) when False
@@ -682,55 +676,35 @@ class World:
         return out
 
     def _perceive(self, due: list[Agent], t: float) -> None:
-        """Render the due agents' views, then update their memories in agent order.
-
-        With ``threads`` > 1 the views render on that many worker threads (the render and scan
-        kernels release the GIL) in chunks taken in agent order, while this thread updates the
-        memory of each agent whose view is ready, in agent order: memory work overlaps the
-        renders still in flight. The percepts are the same whatever thread renders them, so the
-        run is too. ``stage_seconds``: "vision" is the time this thread waits for renders,
-        "memory" the time it updates memories (together the stage's wall time);
-        ``render_seconds`` adds up the renders' own times on every thread."""
+        """Render the due agents' views (in parallel when threads > 1), then update their memories
+        in order. (Memory updates overlapping the renders were tried: the main thread's Python and
+        the workers' glue then contend for the GIL, and the stage got slower.)"""
         cost = self.stage_seconds
         if not due:
             return
+        t0 = _clock()
         if self.threads == 1 or len(due) < 2:
-            t0 = _clock()
             percepts = [a.look(t) for a in due]
-            t1 = _clock()
-            for a, p in zip(due, percepts):
-                a.perceive(t, p)
-            cost["vision"] += t1 - t0
-            cost["memory"] += _clock() - t1
-            self.render_seconds += sum(p.elapsed_s for p in percepts)
-            return
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(max_workers=self.threads, thread_name_prefix="eyehand-vision")
-            self._eyes_free = list(self._worker_eyes)  # each new worker thread takes one
-            self._thread_eyes = threading.local()
-        self.scene.packed()  # build shared packed geometry once, before the threads read it
-        size = max(1, min(PERCEIVE_CHUNK, len(due) // self.threads))
-        futures = [self._pool.submit(self._look_chunk, due[i : i + size], t) for i in range(0, len(due), size)]
-        wait = work = 0.0
-        for i, f in enumerate(futures):
-            t0 = _clock()
-            percepts = f.result()
-            t1 = _clock()
-            for a, p in zip(due[i * size : (i + 1) * size], percepts):
-                a.perceive(t, p)
-                self.render_seconds += p.elapsed_s
-            wait += t1 - t0
-            work += _clock() - t1
-        cost["vision"] += wait
-        cost["memory"] += work
+        else:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="eyehand-vision")
+            self.scene.packed()  # build shared packed geometry once, before the threads read it
+            k = self.threads
+            groups = [due[i::k] for i in range(k)]
 
-    def _look_chunk(self, agents: list[Agent], t: float) -> list:
-        """The views of ``agents`` at ``t`` (a worker thread: each keeps its own eyes)."""
-        eyes = getattr(self._thread_eyes, "eyes", None)
-        if eyes is None:
-            with self._eyes_lock:
-                eyes = self._thread_eyes.eyes = self._eyes_free.pop()
-        return [a.look(t, eyes) for a in agents]
+            def work(group, eyes):
+                return [a.look(t, eyes) for a in group]
+
+            futures = [self._pool.submit(work, g, e) for g, e in zip(groups[1:], self._worker_eyes)]
+            results = [work(groups[0], self._eyes)] + [f.result() for f in futures]
+            by_agent = {a.name: p for g, r in zip(groups, results) for a, p in zip(g, r)}
+            percepts = [by_agent[a.name] for a in due]
+        t1 = _clock()
+        for a, p in zip(due, percepts):
+            a.perceive(t, p)
+            self.render_seconds += p.elapsed_s
+        cost["vision"] += t1 - t0
+        cost["memory"] += _clock() - t1
 
     def close(self) -> None:
         """Stop the vision worker threads (also done when the world is garbage collected)."""
