@@ -49,3 +49,29 @@ def test_listeners_hear_the_same_events_with_and_without_the_shortcut():
     assert early[-len(late) :] == late and len(early) > len(late) > 10
     assert sum("/" in h for h in late) > 3  # body segments ("agent3/hand_r") among them
     assert summary2 == summary  # the run itself is the same
+
+
+def test_removing_the_last_ear_mutes_the_segments_again():
+    """A listener heard events for a while and left: the logs skip the segment events again, and
+    the run (summary.json) is the same as one nobody listened to."""
+
+    def run(listen: bool):
+        w = build_world(load("bar-crowd", agents=8, seed=2), record=False, score_events=False, threads=1)
+        logs = [a.memory.events for a in w.agents.values()]
+        ear = Ear()
+        if listen:
+            w.add_listener(ear)
+            assert all(log.segments_wanted() for log in logs)
+        w.run(1.0)
+        if listen:
+            w.remove_listener(ear)
+        muted = all(not log.segments_wanted() for log in logs)
+        w.run(1.0)
+        out = json.dumps(w.summary(), sort_keys=True)
+        w.close()
+        return out, muted, len(ear.heard)
+
+    listened, muted, heard = run(True)
+    quiet, muted2, _ = run(False)
+    assert muted and muted2 and heard > 10
+    assert listened == quiet

@@ -198,13 +198,23 @@ def test_clip_free_path_draws_the_same_image(crowd_scene):
         sph = slow._spheres.copy()
         sph[:, 4:7] = 1e12
         slow._spheres = sph
-        drawn = 0
+        # a mutant that claims every level reaches no further than its centre takes the clip-free
+        # path for objects that do cross the near plane: its images must differ somewhere, or the
+        # path under test would never be taken
+        wrong = make_renderer("builtin", Camera(), lod=lod)
+        wrong.render(crowd_scene, views[0])
+        sph0 = wrong._spheres.copy()
+        sph0[:, 4:7] = 0.0  # the reach only: culling by the sphere is unchanged
+        wrong._spheres = sph0
+        drawn = differ = 0
         for e in views:
             a, b = fast.render(crowd_scene, e)
             c, d = slow.render(crowd_scene, e)
             assert a.tobytes() == c.tobytes() and b.tobytes() == d.tobytes()
             drawn += fast.objects_drawn
+            differ += wrong.render(crowd_scene, e)[0].tobytes() != a.tobytes()
         assert drawn > 16 * 50
+        assert differ > 0
 
 
 def test_shared_meshes_equal_each_slots_own_copy(crowd_scene):

@@ -163,8 +163,6 @@ class NumpyIconic(IconicMemory):
             self._ref_cut[r_new] = cut[new] != 0
             self._lut[ids[new]] = r_new
             self._n += m
-            for oid, rr in zip(ids[new].tolist(), r_new.tolist()):
-                self._row[oid] = rr
             for oid, st, o in zip(ids[new].tolist(), status[new].tolist(), obj[new].tolist()):
                 events.append(self._event(t, EventKind.FIRST_SEEN, oid))
                 if st == iconic._PART and o:
@@ -621,3 +619,40 @@ def test_rigid_ok_kernel_answers_as_check_rigid_transform():
                 iconic.rigid("T", T)
         agree[ok] += 1
     assert min(agree.values()) > 300
+
+
+COLUMNS = (
+    "_ids", "_P_anchor", "_P_view", "_P_ref", "_U_anchor", "_time", "_dist", "_pix", "_status", "_S_ref",
+    "_S_est", "_item", "_ref_cut",
+)  # fmt: skip
+
+
+def test_row_removal_is_the_boolean_mask_and_keeps_the_lookup():
+    """``IconicMemory._remove_rows`` (one kernel call) against ``column[:n][keep]`` for every
+    column the store allocates, over seeded stores and removals (duplicate rows included); the
+    id -> row lookup points at exactly the rows left."""
+    rng = np.random.default_rng(21)
+    fresh = IconicMemory(bodies=_bodies)
+    cap = fresh._ids.shape[:1]
+    alloc = {k for k, v in vars(fresh).items() if isinstance(v, np.ndarray) and v.shape[:1] == cap}
+    assert alloc == set(COLUMNS)  # a column added to the store must be added here (and to the kernel)
+    for case in range(40):
+        m = IconicMemory(bodies=_bodies)
+        for t, moves, obs, view in _looks(case, 12):
+            m.observe(obs, t, moves[-1], view=view)
+        n = m._n
+        if n < 2:
+            continue
+        rows = rng.integers(0, n, size=int(rng.integers(1, n + 1)))
+        keep = np.ones(n, dtype=bool)
+        keep[rows] = False
+        want = {c: getattr(m, c)[:n][keep].copy() for c in COLUMNS}
+        gone = m._ids[:n][~keep].tolist()
+        m._remove_rows(rows)
+        k = m._n
+        assert k == int(keep.sum())
+        for c in COLUMNS:
+            assert getattr(m, c)[:k].tobytes() == want[c].tobytes(), c
+        assert np.array_equal(m._lut[m._ids[:k]], np.arange(k))
+        assert int((m._lut >= 0).sum()) == k
+        assert all(m._lut[i] == -1 for i in gone)

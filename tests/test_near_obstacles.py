@@ -1,5 +1,6 @@
 """``WorldGeometry.near`` (the contact guard's and the planner's obstacle query) against a brute
-force over the whole scene: the same obstacles, bit for bit the same poses."""
+force over the whole scene: the same obstacles, byte for byte the same poses (the crowd's
+axis-aligned furniture has exact zeros, whose sign the sums must keep)."""
 
 import numpy as np
 
@@ -8,11 +9,15 @@ from eyehand.scenarios import build_world, load
 from eyehand.world.contacts import NEAR_M
 
 
-def _brute(scene, p, agent_name, exclude=()):
+def _brute(scene, p, agent_name, exclude=(), known=None):
     allobs = Obstacles.from_scene(scene).with_poses(scene.poses)
-    own = np.array([o.owner is not None and o.owner[0] == agent_name for o in scene.objects])
+    owner = [o.owner for o in scene.objects]
+    own = np.array([o is not None and o[0] == agent_name for o in owner])
+    body = np.array([o is not None for o in owner])
     d = np.linalg.norm(allobs.centre - p, axis=1) - allobs.bound
     keep = (d < NEAR_M) & ~own & ~np.isin(allobs.ids, list(exclude))
+    if known is not None:
+        keep &= body | np.isin(allobs.ids, list(known))
     return allobs.subset(np.flatnonzero(keep))
 
 
@@ -26,13 +31,41 @@ def test_near_is_the_brute_force_subset_bit_for_bit():
         for a in agents:
             p = a.shoulder_in_world("right")
             p = p + rng.normal(0.0, 0.1, 3)
-            glass = w.object_named(f"glass{agents.index(a)}").object_id
-            for exclude in ((), (glass,)):
-                got = w.geometry.near(p, a.name, exclude_ids=exclude)
-                want = _brute(w.scene, p, a.name, exclude)
+            i = agents.index(a)
+            glass = w.object_named(f"glass{i}").object_id
+            known = {glass, w.object_named(f"table{i}").object_id}  # the chair is not known
+            for exclude, kn in (((), None), ((glass,), None), ((), known)):
+                got = w.geometry.near(p, a.name, exclude_ids=exclude, known_ids=kn)
+                want = _brute(w.scene, p, a.name, exclude, kn)
                 assert got.ids.tolist() == want.ids.tolist()
-                assert np.array_equal(got.world2object, want.world2object)
-                assert np.array_equal(got.centre, want.centre)
-                assert np.array_equal(got.params, want.params)
+                assert got.world2object.tobytes() == want.world2object.tobytes()
+                assert got.centre.tobytes() == want.centre.tobytes()
+                assert got.params.tobytes() == want.params.tobytes()
                 checked += len(got)
     assert checked > 100  # the queries found tables, chairs, glasses and neighbours
+
+
+def test_pose_obstacles_is_byte_for_byte_the_einsums():
+    """Signed rotations by quarter turns, zero and minus-zero translations and centres: the kernel
+    keeps the einsums' order and its 0.0 start, so every byte (the sign of each zero) matches."""
+    from itertools import permutations
+
+    from eyehand.collision import rigid_inverse
+    from eyehand.world.contacts import pose_obstacles
+
+    rng = np.random.default_rng(2)
+    perms = [np.eye(3)[list(p)] for p in permutations(range(3))]
+    n = 400
+    T = np.zeros((n, 4, 4))
+    for k in range(n):
+        R = perms[k % 6] * rng.choice([-1.0, 1.0], size=3)[:, None]
+        T[k, :3, :3] = R if np.linalg.det(R) > 0 else -R
+        T[k, :3, 3] = rng.choice([0.0, -0.0, 0.5, -1.25], size=3)
+        T[k, 3, 3] = 1.0
+    local = rng.choice([0.0, -0.0, 0.1, -0.3], size=(n, 3))
+    idx = rng.permutation(n)[:300].astype(np.int64)
+    w2o, centre = np.empty((len(idx), 4, 4)), np.empty((len(idx), 3))
+    pose_obstacles(T, idx, local, w2o, centre)
+    want_centre = np.einsum("nij,nj->ni", T[idx, :3, :3], local[idx]) + T[idx, :3, 3]
+    assert w2o.tobytes() == rigid_inverse(T[idx]).tobytes()
+    assert centre.tobytes() == want_centre.tobytes()

@@ -317,3 +317,22 @@ def test_perceive_pixel_counts_mapping():
     assert list(p.pixel_counts.items()) == [(a, int((ids == a).sum()))]
     with pytest.raises(KeyError):
         p.pixel_counts[a + 1]
+
+
+def test_look_rejects_bad_input_naming_it():
+    cam = Camera(width=32, height=24)
+    sc = Scanner()
+    ids = np.zeros((24, 32), dtype=np.int32)
+    depth = np.full((24, 32), np.inf, dtype=np.float32)
+    with pytest.raises(ValueError, match="16 x 12 but the camera is 32 x 24"):
+        sc.look(ids[:12, :16].copy(), depth[:12, :16].copy(), cam, 0.0)
+    with pytest.raises(TypeError, match="camera must be an eyehand Camera"):
+        sc.look(ids, depth, None, 0.0)
+    for bad in (0, -1, 2.5, True):
+        with pytest.raises(ValueError, match="min_pixels"):
+            sc.look(ids, depth, cam, 0.0, min_pixels=bad)
+    for bad in (float("nan"), float("inf"), "1.0", None):
+        with pytest.raises(ValueError, match="time must be"):
+            sc.look(ids, depth, cam, bad)
+    table, counts = sc.look(ids, depth, cam, 1.5)
+    assert len(table) == 0 and dict(counts) == {}

@@ -120,7 +120,14 @@ class EventLog:
 
     def segments_wanted(self) -> bool:
         """Could anyone see an event about a body segment sent here? (See :attr:`drops_segments`.)"""
-        return not self.drops_segments or self.keep or bool(self._subscribers) or type(self).emit is not EventLog.emit
+        cls = type(self)
+        return (
+            not self.drops_segments
+            or self.keep
+            or bool(self._subscribers)
+            or cls.emit is not EventLog.emit
+            or cls.emit_all is not EventLog.emit_all  # a subclass's own delivery sees everything
+        )
 
     def subscribe(self, callback: Subscriber, kinds: Iterable[EventKind | str] | None = None) -> Callable[[], None]:
         """Call ``callback(event)`` for every event (or only those of ``kinds``).

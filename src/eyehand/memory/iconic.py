@@ -550,7 +550,8 @@ class IconicMemory:
 
     @property
     def moved_ids(self) -> np.ndarray:
-        """(m,) int64, ascending: the ids with a ``moved`` event at the last look."""
+        """(m,) int64, ascending: the ids with a ``moved`` event at the last look (empty again
+        after a ``decay``, which reports no motion)."""
         return _read_only(self._moved)
 
     def observed(self, events: list[MemoryEvent]) -> list[MemoryEvent]:

@@ -556,7 +556,7 @@ def render_kernel(
                 # every vertex of the level drawn lies beyond near, before far and inside the guard
                 # band: no face is clipped, so no outcodes; a face wholly beside the image has an
                 # empty pixel box, which _emit drops as the outcode test did
-                rr = reach * 1.000001 + 1e-9
+                rr = reach * 1.00001 + 1e-9  # headroom over the rigid-pose tolerance (1e-6 per entry)
                 inside = (
                     dN < -rr
                     and dF < -rr

@@ -206,8 +206,28 @@ class Scanner:
     ):
         """One look's :class:`ObservationTable` (with the estimate quality) and every id's
         :class:`PixelCounts`, from one numba call (the same numbers as :meth:`boxes_and_cuts`
-        then :func:`observation_table`)."""
+        then :func:`observation_table`).
+
+        Raises
+        ------
+        ValueError
+            For images that are not (H, W) int32 / float32 of the camera's size, a non-finite
+            ``time`` or ``min_pixels`` not an integer >= 1; TypeError for a ``camera`` that is not
+            a :class:`Camera`.
+        """
         _check_images(ids, depth)
+        if not isinstance(camera, Camera):
+            raise TypeError(f"camera must be an eyehand Camera, got {camera!r}")
+        if ids.shape != (camera.height, camera.width):
+            raise ValueError(
+                f"the images are {ids.shape[1]} x {ids.shape[0]} but the camera is {camera.width} x {camera.height}"
+            )
+        min_pixels = _check_min_pixels(min_pixels)
+        if isinstance(time, bool) or not isinstance(time, (int, float, np.integer, np.floating)):
+            raise ValueError(f"time must be a finite number, got {time!r}")
+        time = float(time)
+        if not math.isfinite(time):
+            raise ValueError(f"time must be finite, got {time!r}")
         prm = self._prm
         prm[0] = COVER_DEPTH_MARGIN_M
         prm[1] = camera.fx

@@ -44,21 +44,29 @@ class ContactEvent:
         return "contact"
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _centre(T, local_centre, s, i):
+    """Row ``i`` of slot ``s``'s world bounding-sphere centre: the sum of ``Obstacles.with_poses``'
+    einsum (an accumulator from 0.0, so the sign of a zero is the same), then the translation."""
+    return (((0.0 + T[i, 0] * local_centre[s, 0]) + T[i, 1] * local_centre[s, 1]) + T[i, 2] * local_centre[s, 2]) + T[
+        i, 3
+    ]
+
+
 @numba.njit(cache=True, nogil=True)
 def pose_obstacles(poses, idx, local_centre, w2o, centre):
     """Rows of ``w2o`` (k, 4, 4) and ``centre`` (k, 3): the inverse pose and the world bounding-sphere
-    centre of slots ``idx`` (the sums in the order of ``collision.rigid_inverse``'s and
-    ``Obstacles.with_poses``' einsums, so the values are the same)."""
+    centre of slots ``idx``, byte for byte what ``collision.rigid_inverse`` and
+    ``Obstacles.with_poses`` compute (their einsums' sums in the same order, from 0.0)."""
     for r in range(idx.shape[0]):
         s = idx[r]
         T = poses[s]
         tx, ty, tz = T[0, 3], T[1, 3], T[2, 3]
-        cx, cy, cz = local_centre[s, 0], local_centre[s, 1], local_centre[s, 2]
         for i in range(3):
-            centre[r, i] = (T[i, 0] * cx + T[i, 1] * cy + T[i, 2] * cz) + T[i, 3]
+            centre[r, i] = _centre(T, local_centre, s, i)
             for j in range(3):
                 w2o[r, i, j] = T[j, i]
-            w2o[r, i, 3] = -(T[0, i] * tx + T[1, i] * ty + T[2, i] * tz)
+            w2o[r, i, 3] = -(((0.0 + T[0, i] * tx) + T[1, i] * ty) + T[2, i] * tz)
             w2o[r, 3, i] = 0.0
         w2o[r, 3, 3] = 1.0
 
@@ -72,10 +80,9 @@ def candidates_near(poses, local_centre, bound, owner, own, p, limit, out):
         if owner[s] == own:
             continue
         T = poses[s]
-        cx, cy, cz = local_centre[s, 0], local_centre[s, 1], local_centre[s, 2]
-        dx = T[0, 0] * cx + T[0, 1] * cy + T[0, 2] * cz + T[0, 3] - p[0]
-        dy = T[1, 0] * cx + T[1, 1] * cy + T[1, 2] * cz + T[1, 3] - p[1]
-        dz = T[2, 0] * cx + T[2, 1] * cy + T[2, 2] * cz + T[2, 3] - p[2]
+        dx = _centre(T, local_centre, s, 0) - p[0]
+        dy = _centre(T, local_centre, s, 1) - p[1]
+        dz = _centre(T, local_centre, s, 2) - p[2]
         if math.sqrt(dx * dx + dy * dy + dz * dz) - bound[s] < limit:
             out[n] = s
             n += 1
@@ -114,7 +121,7 @@ class WorldGeometry:
 
     def _posed(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World-to-object transforms and bounding-sphere centres of obstacles ``idx`` at the
-        scene's current poses (the arithmetic of ``Obstacles.with_poses``, term for term)."""
+        scene's current poses (byte for byte those of ``Obstacles.with_poses``)."""
         w2o = np.empty((len(idx), 4, 4))
         centre = np.empty((len(idx), 3))
         pose_obstacles(self.scene.poses, idx, self._all.local_centre, w2o, centre)

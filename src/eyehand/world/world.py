@@ -144,8 +144,9 @@ class World:
         self._worker_eyes = [Eyes(renderer, camera) for _ in range(threads - 1)]
         self._pool: ThreadPoolExecutor | None = None
         self.render_seconds = 0.0
-        """Wall seconds of all renders and scans so far, added over the threads (the renders' own
-        cost; ``stage_seconds["vision"]`` is the stage's wall time)."""
+        """Wall seconds of all the peripheral looks (render and scan) so far, added over the threads
+        (their own cost; ``stage_seconds["vision"]`` is the stage's wall time; the inspection eye's
+        looks are not counted)."""
         self.script = Script(self)
         self.sounds = SoundField()
         self._lights = True  # vision off for everyone (lights out) when False
@@ -753,8 +754,8 @@ class World:
 
         if kind in ("iconic", "layered"):
             log = EventLog(to_agent, keep=False)
+            log.drops_segments = not self.hears_events  # as _tell_memory_logs sets the others
             self._memory_logs.append(log)
-            self._tell_memory_logs()
             model = IconicMemory if kind == "iconic" else LayeredMemory
             return model(names=names, events=log, agent=agent_name, bodies=body_of)
         if isinstance(kind, MemoryModel):
