@@ -325,6 +325,39 @@ def test_run_signalled_mid_run_cleans_up_and_exits_128_plus_signum(tmp_path, sig
     assert sorted(q.name for q in tmp_path.iterdir()) == []  # no DIR, no .out.tmp-*, no .out.lock
 
 
+def test_a_swallowed_signal_that_comes_back_as_another_error_still_stops_the_run(tmp_path, monkeypatch, capsys):
+    """trimesh keeps a placeholder for an import a signal interrupted, and a later import of its
+    fails on it (``TypeError: unsupported operand type(s) for |: 'ExceptionWrapper' and
+    'NoneType'``): an error while a signal is pending is that signal, exit 128 + signum."""
+    import eyehand.scenarios as scen
+
+    def swallowing(*a, **kw):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.5)
+        except BaseException:  # noqa: BLE001 - what trimesh does
+            pass
+        raise TypeError("unsupported operand type(s) for |: 'ExceptionWrapper' and 'NoneType'")
+
+    monkeypatch.setattr(scen, "build_world", swallowing)
+    out = tmp_path / "out"
+    assert main(["run", "bar-visible", "--out", str(out), "--quiet"]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted by SIGINT" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_an_error_without_a_signal_is_not_taken_for_one(tmp_path, monkeypatch):
+    import eyehand.scenarios as scen
+
+    def failing(*a, **kw):
+        raise TypeError("a genuine bug")
+
+    monkeypatch.setattr(scen, "build_world", failing)
+    with pytest.raises(TypeError, match="a genuine bug"):
+        main(["run", "bar-visible", "--out", str(tmp_path / "out"), "--quiet"])
+
+
 def test_sigint_in_the_first_second_is_not_swallowed(tmp_path):
     for k, delay in enumerate((0.4, 0.8, 1.2)):
         out = tmp_path / f"out{k}"

@@ -389,7 +389,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     if args.command not in ("run", "study"):
         return int(args.func(args) or 0)
-    from .util.signals import Interrupted, handling_signals
+    from .util.signals import Interrupted, handling_signals, pending
 
     # SIGINT, SIGTERM, SIGHUP: the command cleans up (temporary folder, lock, workers), exits 128 + signum
     with handling_signals():
@@ -401,6 +401,14 @@ def main(argv=None) -> int:
         except KeyboardInterrupt:
             print(f"eyehand {args.command}: interrupted; nothing was written to --out", file=sys.stderr)
             return 130
+        except Exception:
+            signum = pending()
+            if signum is None:
+                raise
+            # the signal's exception was swallowed by a library and came back as another error
+            exc = Interrupted(signum)
+            print(f"eyehand {args.command}: {exc}; nothing was written to --out", file=sys.stderr)
+            return exc.exit_code
 
 
 if __name__ == "__main__":  # pragma: no cover

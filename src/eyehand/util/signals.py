@@ -4,9 +4,11 @@ Each signal raises :class:`Interrupted` (a ``KeyboardInterrupt``, so every clean
 Ctrl-C handles all three: the temporary output folder is removed, the lock released, the workers
 stopped) and the command exits with ``128 + signum`` (130, 143, 129).
 
-A library may swallow the exception: trimesh wraps an import in ``except BaseException``. So the
-signal is also remembered, and :func:`check` (called after the heavy imports, on every tick and
-before the commit) raises it again. A second signal while the first one is being handled is
+A library may swallow the exception: trimesh wraps an import in ``except BaseException``, and a
+later import of its may then fail with some other error (a ``TypeError`` on the placeholder it
+kept). So the signal is also remembered: :func:`check` (called after the heavy imports, on every
+tick and before the commit) raises it again, and the command treats any error that comes while a
+signal is :func:`pending` as that signal. A second signal while the first one is being handled is
 ignored, so that the cleanup itself is not cut short.
 """
 
@@ -42,6 +44,12 @@ def _handler(signum, frame) -> None:
         return  # already on the way out
     _pending = signum
     raise Interrupted(signum)
+
+
+def pending() -> int | None:
+    """The signal that came during the block, if one did (its exception may have been swallowed,
+    or turned into another error by the library that swallowed it)."""
+    return _pending
 
 
 def check() -> None:
