@@ -406,9 +406,9 @@ def main(argv=None) -> int:
             if signum is None:
                 raise
             # the signal's exception was swallowed by a library and came back as another error
-            exc = Interrupted(signum)
-            print(f"eyehand {args.command}: {exc}; nothing was written to --out", file=sys.stderr)
-            return exc.exit_code
+            stop = Interrupted(signum)
+            print(f"eyehand {args.command}: {stop}; nothing was written to --out", file=sys.stderr)
+            return stop.exit_code
 
 
 if __name__ == "__main__":  # pragma: no cover
