@@ -218,11 +218,13 @@ def test_clip_free_path_draws_the_same_image(crowd_scene):
 
 
 def test_shared_meshes_equal_each_slots_own_copy(crowd_scene):
-    """render_geometry keeps one copy per distinct mesh and box; every slot's rows there are its
-    own packed vertices and faces (relative to its first vertex), bit for bit."""
-    from eyehand.vision.lod import render_geometry
+    """render_geometry keeps one copy per distinct mesh, box and coarse mesh; every slot's rows
+    there are its own packed vertices and faces (relative to its first vertex) and its own coarse
+    mesh, bit for bit."""
+    from eyehand.vision.lod import coarse_mesh, render_geometry
 
     g, pk = render_geometry(crowd_scene), crowd_scene.packed()
+    n_coarse = 0
     V, F, slots = g["V"], g["F"], g["slots"]
     assert len(V) < len(pk["vertices"]) // 100  # a crowd's segments share a few dozen meshes
     rng = np.random.default_rng(2)
@@ -237,3 +239,14 @@ def test_shared_meshes_equal_each_slots_own_copy(crowd_scene):
         np.testing.assert_array_equal(
             F[f0 : f0 + 12].astype(np.int64) - v0, pk["lod_faces"][12 * s : 12 * s + 12].astype(np.int64) - 8 * s
         )
+        obj = crowd_scene.objects[s]  # the coarse level: the object's own coarse mesh (none for a box)
+        cm = coarse_mesh(obj.shape, obj.params)
+        v0, n, f0, m = (int(x) for x in slots[s, 8:12])
+        if cm is None:
+            assert n == 0 and m == 0
+            continue
+        assert (n, m) == (len(cm[0]), len(cm[1]))
+        assert V[v0 : v0 + n].tobytes() == np.asarray(cm[0], dtype=np.float64).tobytes()
+        np.testing.assert_array_equal(F[f0 : f0 + m].astype(np.int64) - v0, np.asarray(cm[1], dtype=np.int64))
+        n_coarse += 1
+    assert n_coarse > 50  # body segments (capsules) have a coarse level

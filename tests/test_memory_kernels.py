@@ -583,6 +583,7 @@ def test_lazy_events_acts_as_the_list():
     extra = [MemoryEvent(2.0, EventKind.MOVED, 7, displacement=0.3)]
     assert z + extra == made + extra and extra + z == extra + made and len(z + extra) == 3
     assert list(reversed(z)) == made[::-1] and z.index(made[1]) == 1 and made[0] in z
+    assert (z == tuple(made)) is (made == tuple(made)) is False  # compares like a list
     with pytest.raises(TypeError):
         hash(z)
 

@@ -201,7 +201,9 @@ class LazyEvents(Sequence):
     (:meth:`EventLog.segments_wanted` False): the same events, equal field for field and in the same
     order as the list it returns otherwise, but those about segments are made on first access
     (``len`` and truth need none). The events sent to the log are the same objects as here.
-    ``+`` with a list or another sequence gives another ``LazyEvents``.
+    ``+`` with a list or another sequence gives another ``LazyEvents``. It compares like a list
+    (equal to a list of the same events, never to a tuple) and does not pickle (it holds the
+    function that makes the events: ``list(events)`` does).
     """
 
     __slots__ = ("_n", "_make", "_made")
@@ -227,7 +229,7 @@ class LazyEvents(Sequence):
         return iter(self._list())
 
     def __eq__(self, other) -> bool:
-        if isinstance(other, (list, tuple, LazyEvents)):
+        if isinstance(other, (list, LazyEvents)):  # as a list: never equal to a tuple
             return self._list() == list(other)
         return NotImplemented
 
