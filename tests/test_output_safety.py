@@ -275,11 +275,9 @@ def test_a_250_character_folder_name_works(tmp_path):
 # --- signals ------------------------------------------------------------------------------------
 
 
-def test_a_signal_swallowed_during_the_imports_still_stops_the_run(tmp_path, monkeypatch, capsys):
-    """trimesh wraps an import in ``except BaseException``: the signal is remembered and re-raised."""
-    import eyehand.scenarios as scen
-
-    real = scen.build_world
+def _swallow_a_sigint(then):
+    """A stand-in for ``build_world`` that signals itself and swallows the interrupt, as trimesh
+    does around an import (``except BaseException``), then calls ``then(*args, **kw)``."""
 
     def swallowing(*a, **kw):
         try:
@@ -287,9 +285,16 @@ def test_a_signal_swallowed_during_the_imports_still_stops_the_run(tmp_path, mon
             time.sleep(0.5)
         except BaseException:  # noqa: BLE001 - what trimesh does
             pass
-        return real(*a, **kw)
+        return then(*a, **kw)
 
-    monkeypatch.setattr(scen, "build_world", swallowing)
+    return swallowing
+
+
+def test_a_signal_swallowed_during_the_imports_still_stops_the_run(tmp_path, monkeypatch, capsys):
+    """trimesh wraps an import in ``except BaseException``: the signal is remembered and re-raised."""
+    import eyehand.scenarios as scen
+
+    monkeypatch.setattr(scen, "build_world", _swallow_a_sigint(scen.build_world))
     # the handler before the run (default_int_handler; SIG_IGN in a job started with `&` by a shell
     # without job control): the CLI must put it back
     before = signal.getsignal(signal.SIGINT)
@@ -331,15 +336,10 @@ def test_a_swallowed_signal_that_comes_back_as_another_error_still_stops_the_run
     'NoneType'``): an error while a signal is pending is that signal, exit 128 + signum."""
     import eyehand.scenarios as scen
 
-    def swallowing(*a, **kw):
-        try:
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.5)
-        except BaseException:  # noqa: BLE001 - what trimesh does
-            pass
+    def placeholder_fails(*a, **kw):
         raise TypeError("unsupported operand type(s) for |: 'ExceptionWrapper' and 'NoneType'")
 
-    monkeypatch.setattr(scen, "build_world", swallowing)
+    monkeypatch.setattr(scen, "build_world", _swallow_a_sigint(placeholder_fails))
     out = tmp_path / "out"
     assert main(["run", "bar-visible", "--out", str(out), "--quiet"]) == 130
     err = capsys.readouterr().err

@@ -59,7 +59,7 @@ def _one(
     w.run(warmup)  # compile/caches, first looks
     for k in w.stage_seconds:
         w.stage_seconds[k] = 0.0
-    w.render_seconds = 0.0
+    looks0 = sum(a.vision_seconds for a in w.agents.values())  # the looks' own time, all threads
     renders0 = sum(a.n_renderings for a in w.agents.values())
     heard0 = sum(len(a.heard) for a in w.agents.values())
     tick_times = []
@@ -99,7 +99,7 @@ def _one(
         "us_per_agent_tick": {k: 1e6 * v / agent_ticks for k, v in w.stage_seconds.items()},
         "us_per_agent_tick_total": 1e6 * wall / agent_ticks,
         # the renders' own cost, added over the render threads (the "vision" stage is the wait)
-        "render_us_per_agent_tick": 1e6 * w.render_seconds / agent_ticks,
+        "render_us_per_agent_tick": 1e6 * (sum(a.vision_seconds for a in w.agents.values()) - looks0) / agent_ticks,
         "reached": statuses.count("reached"),
         "requests_done": len(statuses),
         "sounds": n_sounds,

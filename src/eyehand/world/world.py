@@ -143,10 +143,6 @@ class World:
         self.threads = threads
         self._worker_eyes = [Eyes(renderer, camera) for _ in range(threads - 1)]
         self._pool: ThreadPoolExecutor | None = None
-        self.render_seconds = 0.0
-        """Wall seconds of all the peripheral looks (render and scan) so far, added over the threads
-        (their own cost; ``stage_seconds["vision"]`` is the stage's wall time; the inspection eye's
-        looks are not counted)."""
         self.script = Script(self)
         self.sounds = SoundField()
         self._lights = True  # vision off for everyone (lights out) when False
@@ -703,7 +699,6 @@ class World:
         t1 = _clock()
         for a, p in zip(due, percepts):
             a.perceive(t, p)
-            self.render_seconds += p.elapsed_s
         cost["vision"] += t1 - t0
         cost["memory"] += _clock() - t1
 
