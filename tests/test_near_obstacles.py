@@ -69,3 +69,31 @@ def test_pose_obstacles_is_byte_for_byte_the_einsums():
     want_centre = np.einsum("nij,nj->ni", T[idx, :3, :3], local[idx]) + T[idx, :3, 3]
     assert w2o.tobytes() == rigid_inverse(T[idx]).tobytes()
     assert centre.tobytes() == want_centre.tobytes()
+
+
+def test_repeated_guard_queries_are_reposed_not_aliased():
+    """An arm's guard asks every tick from about the same place: the second query keeps the same
+    obstacles at the new poses (byte for byte the brute force), and the first answer is unchanged."""
+    w = build_world(load("bar-crowd", agents=9, seed=3), record=False, score_events=False, threads=1)
+    w.run(0.3)
+    agents = list(w.agents.values())
+    hits = 0
+    for a in agents:
+        p = a.shoulder_in_world("right")
+        first = w.geometry.near(p, a.name)
+        kept = first.world2object.tobytes(), first.centre.tobytes()
+        if len(first) == 0:
+            continue
+        ids = first.ids[:1].copy()  # one of the kept obstacles moves a little: kept, at a new pose
+        step = np.eye(4)
+        step[0, 3] = 0.01
+        w.scene.set_poses(ids, np.stack([w.scene.get(int(i)).object2world for i in ids]) @ step)
+        second = w.geometry.near(p, a.name)
+        want = _brute(w.scene, p, a.name)
+        assert second.ids.tolist() == want.ids.tolist()
+        assert second.world2object.tobytes() == want.world2object.tobytes()
+        assert second.centre.tobytes() == want.centre.tobytes()
+        assert (first.world2object.tobytes(), first.centre.tobytes()) == kept
+        assert not second.world2object.flags.writeable and not second.centre.flags.writeable
+        hits += first.ids.tolist() == second.ids.tolist()
+    assert hits >= 5  # most repeated queries kept the same obstacles

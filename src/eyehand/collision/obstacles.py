@@ -306,21 +306,43 @@ class Obstacles:
     def take(self, idx: np.ndarray, world2object: np.ndarray, centre: np.ndarray) -> Obstacles:
         """The obstacles at integer indices ``idx`` (checked by the caller) with their
         ``world2object`` (k, 4, 4) and bounding-sphere ``centre`` (k, 3) given: a subset at poses
-        already worked out (the world's per-tick queries re-pose the whole scene once)."""
-        return Obstacles(
-            ids=self.ids[idx],
-            kind=self.kind[idx],
-            world2object=np.ascontiguousarray(world2object),
-            params=self.params[idx],
-            centre=np.ascontiguousarray(centre),
-            bound=self.bound[idx],
-            tri_start=self.tri_start[idx],
-            tri_count=self.tri_count[idx],
-            triangles=self.triangles,
-            tri_sphere=self.tri_sphere,
-            local_centre=self.local_centre[idx],
-            pseudo=self.pseudo,
+        already worked out (the world's per-tick queries re-pose only their candidates)."""
+        return Obstacles._trusted(
+            {
+                "ids": self.ids[idx],
+                "kind": self.kind[idx],
+                "world2object": np.ascontiguousarray(world2object),
+                "params": self.params[idx],
+                "centre": np.ascontiguousarray(centre),
+                "bound": self.bound[idx],
+                "tri_start": self.tri_start[idx],
+                "tri_count": self.tri_count[idx],
+                "triangles": self.triangles,
+                "tri_sphere": self.tri_sphere,
+                "local_centre": self.local_centre[idx],
+                "pseudo": self.pseudo,
+            }
         )
+
+    def reposed(self, world2object: np.ndarray, centre: np.ndarray) -> Obstacles:
+        """The same obstacles with ``world2object`` (m, 4, 4) and ``centre`` (m, 3) worked out by
+        the caller (as :meth:`take`: the arrays are trusted, and become read-only)."""
+        fields = dict(self.__dict__)
+        fields["world2object"] = np.ascontiguousarray(world2object)
+        fields["centre"] = np.ascontiguousarray(centre)
+        return Obstacles._trusted(fields)
+
+    @classmethod
+    def _trusted(cls, fields: dict) -> Obstacles:
+        """An instance from its fields without the dataclass ``__init__`` (a frozen dataclass sets
+        each field through ``object.__setattr__``: most of a per-tick query's cost); the arrays are
+        made read-only as ``__post_init__`` does."""
+        out = object.__new__(cls)
+        out.__dict__.update(fields)
+        for a in fields.values():
+            if a.flags.writeable:
+                a.setflags(write=False)
+        return out
 
     def with_poses(self, object2world) -> Obstacles:
         """The same shapes at new poses ``object2world`` (m, 4, 4) (no geometry rebuilt)."""

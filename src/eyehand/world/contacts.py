@@ -25,6 +25,7 @@ NEAR_M = 1.0  # obstacles whose bounding sphere comes this close to the shoulder
 NEAR_SLACK_M = 0.3  # a cached candidate set holds while the shoulder stays this close to where it was built
 MOVING_SLACK_M = 1.0  # room in the cached set for objects that move meanwhile (a body walks < 1 m in NEAR_REFRESH_S)
 NEAR_REFRESH_S = 0.5  # a cached candidate set is rebuilt after this much simulated time
+_NO_IDS = np.zeros(0, dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,54 @@ def candidates_near(poses, local_centre, bound, owner, own, p, limit, out):
     return n
 
 
+@numba.njit(cache=True, nogil=True)
+def near_kept(poses, idx, local_centre, bound, ids, exclude, p, radius, keep, w2o, centre):
+    """The cached candidates ``idx`` whose bounding sphere (at the current ``poses``) comes within
+    ``radius`` of ``p`` and whose id is not in ``exclude``: their positions in ``idx`` into ``keep``
+    (ascending; returns how many), their inverse poses and centres into ``w2o``, ``centre`` (the
+    arithmetic of :func:`pose_obstacles`, and the distance as ``np.linalg.norm(c - p, axis=1)``
+    sums it: ((x0^2 + x1^2) + x2^2))."""
+    k = 0
+    for r in range(idx.shape[0]):
+        s = idx[r]
+        T = poses[s]
+        c0 = _centre(T, local_centre, s, 0)
+        c1 = _centre(T, local_centre, s, 1)
+        c2 = _centre(T, local_centre, s, 2)
+        d0 = c0 - p[0]
+        d1 = c1 - p[1]
+        d2 = c2 - p[2]
+        if not math.sqrt((d0 * d0 + d1 * d1) + d2 * d2) - bound[r] < radius:
+            continue
+        skip = False
+        for e in range(exclude.shape[0]):
+            if ids[r] == exclude[e]:
+                skip = True
+        if skip:
+            continue
+        keep[k] = r
+        centre[k, 0] = c0
+        centre[k, 1] = c1
+        centre[k, 2] = c2
+        tx, ty, tz = T[0, 3], T[1, 3], T[2, 3]
+        for i in range(3):
+            for j in range(3):
+                w2o[k, i, j] = T[j, i]
+            w2o[k, i, 3] = -(((0.0 + T[0, i] * tx) + T[1, i] * ty) + T[2, i] * tz)
+            w2o[k, 3, i] = 0.0
+        w2o[k, 3, 3] = 1.0
+        k += 1
+    return k
+
+
+@dataclass
+class _Kept:
+    """An agent's last guard query: the scene slots it kept and their obstacles."""
+
+    slots: np.ndarray
+    obstacles: Obstacles
+
+
 class WorldGeometry:
     """Packed obstacles of a scene, rebuilt on ``geometry_version``; each query re-poses only the
     candidates near the asking agent."""
@@ -100,6 +149,7 @@ class WorldGeometry:
         self._owner = np.zeros(0, dtype=np.int64)  # per obstacle: its agent's code, 0 for objects
         self._owner_codes: dict[str, int] = {"": 0}
         self._near_cache: dict[str, tuple] = {}  # agent -> (place, slots, bounds, ids, body?, built at)
+        self._kept: dict[str, _Kept] = {}  # agent -> its last guard query's obstacles
         self._now = 0.0
 
     def tick(self, t: float) -> None:
@@ -117,6 +167,7 @@ class WorldGeometry:
             self._owner_codes = codes
             self._geometry_version = sc.geometry_version
             self._near_cache.clear()
+            self._kept.clear()
         return self._all
 
     def _posed(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -150,13 +201,25 @@ class WorldGeometry:
             hit = (p.copy(), idx, allobs.bound[idx], allobs.ids[idx], self._owner[idx] != 0, self._now)
             self._near_cache[agent_name] = hit
         _, idx, bound, ids, is_body, _ = hit
-        w2o, c = self._posed(idx)
-        keep = np.linalg.norm(c - p, axis=1) - bound < NEAR_M
-        if exclude_ids:
+        if known_ids is not None:  # the planner's query (once per plan): the arrays' way
+            w2o, c = self._posed(idx)
+            keep = np.linalg.norm(c - p, axis=1) - bound < NEAR_M
             for oid in exclude_ids:
                 keep &= ids != oid
-        if known_ids is not None:
             known = known_ids if isinstance(known_ids, (set, frozenset)) else set(known_ids)
             keep &= is_body | np.array([i in known for i in ids.tolist()], dtype=bool)
-        k = np.flatnonzero(keep)
-        return allobs.take(idx[k], w2o[k], c[k])  # the kept candidates at the current poses
+            k = np.flatnonzero(keep)
+            return allobs.take(idx[k], w2o[k], c[k])  # the kept candidates at the current poses
+        # the guard's query (every tick of a moving arm): one kernel pass, the same bytes
+        m = len(idx)
+        keep_at, w2o, c = np.empty(m, dtype=np.int64), np.empty((m, 4, 4)), np.empty((m, 3))
+        excl = np.array(exclude_ids, dtype=np.int64) if exclude_ids else _NO_IDS
+        n = near_kept(self.scene.poses, idx, allobs.local_centre, bound, ids, excl, p, NEAR_M, keep_at, w2o, c)
+        slots = idx[keep_at[:n]]
+        last = self._kept.get(agent_name)
+        if last is None or len(last.slots) != n or not np.array_equal(last.slots, slots):
+            last = self._kept[agent_name] = _Kept(slots, allobs.take(slots, w2o[:n], c[:n]))
+            return last.obstacles
+        # the same obstacles as this agent's last guard query (an arm moves for many ticks past the
+        # same furniture): only their poses are new
+        return last.obstacles.reposed(w2o[:n], c[:n])
