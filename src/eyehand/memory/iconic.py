@@ -221,7 +221,11 @@ class IconicMemory:
         self._item_lut = np.zeros(64, dtype=np.int64)  # id -> item id; 0 unresolved, _OWN own body
         self._seg_lut = np.zeros(64, dtype=np.int8)  # id -> 1 for a body segment (once resolved)
         self._moved: np.ndarray = _NO_I  # ids of the last look's moved events, ascending
-        self.layer_of: Callable[[int], str] = lambda oid: "iconic"  # a layered memory names its layers
+        self.layer_of: Callable[[int], str] = _iconic_layer  # a layered memory names its layers
+        # ids -> {id: layer} for the ids whose layer_of is not "iconic" (one call per look instead of
+        # one layer_of call per event); used only while layer_of is the function it was given with
+        self._layer_exc: Callable[[list[int]], dict[int, str]] = _no_exceptions
+        self._layer_exc_for: Callable[[int], str] = _iconic_layer
         if events is not None and sink is not None:
             raise ValueError("give either events (an EventLog) or sink, not both")
         if events is not None and not isinstance(events, EventLog):
@@ -436,7 +440,6 @@ class IconicMemory:
         if not pending:
             self._moved = _NO_I
             return []
-        lay = self.layer_of
         agent = self.agent
         if all(type(p) is _Flags for p in pending):
             mute = not self.events.segments_wanted()
@@ -447,7 +450,12 @@ class IconicMemory:
                 return []
             K = _KIND_OF_ORDER
             rows = np.nonzero(keep)[0] if mute else None
-            kl, il, dl = (kinds, ids, disp) if rows is None else (kinds[rows], ids[rows], disp[rows])
+            il_all = ids.tolist()
+            lay = self._layers_now(il_all)  # the layers as at this look, for the later events too
+            if rows is None or len(rows) == m:
+                kl, il, dl = kinds.tolist(), il_all, disp.tolist()
+            else:
+                kl, il, dl = kinds[rows].tolist(), ids[rows].tolist(), disp[rows].tolist()
             sent = [
                 MemoryEvent(
                     t,
@@ -457,18 +465,14 @@ class IconicMemory:
                     "iconic" if k == _O_FORGOT else lay(oid),
                     d if k == _O_MOVED else None,
                 )
-                for k, oid, d in zip(kl.tolist(), il.tolist(), dl.tolist())
+                for k, oid, d in zip(kl, il, dl)
             ]
             self.events.emit_all(sent)
             if rows is None or len(rows) == m:
                 return sent
-            # the rest now (their layers as at this look), the events only when read
-            later = [
-                (k, oid, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None)
-                for k, oid, d, kept in zip(kinds.tolist(), ids.tolist(), disp.tolist(), keep.tolist())
-                if not kept
-            ]
-            return LazyEvents(m, lambda: _merge_events(t, agent, keep.tolist(), sent, later))
+            # the rest made only when read
+            return LazyEvents(m, lambda: _merge_events(t, agent, kinds, il_all, disp, keep, sent, lay))
+        lay = self.layer_of
         flat: list = []  # a subclass's ready events among them: sort everything as tuples
         for p in pending:
             if type(p) is _Flags:
@@ -483,6 +487,24 @@ class IconicMemory:
         self._moved = np.array([e.object_id for e in out if e.kind is _MOVED], dtype=np.int64)
         self.events.emit_all(out)
         return out
+
+    def set_layer_source(self, layer_of: Callable[[int], str], exceptions: Callable[[list[int]], dict[int, str]]) -> None:
+        """Name the layers of the events: ``layer_of(id)`` the first layer holding an id, and
+        ``exceptions(ids)`` the same answer for many ids at once, as ``{id: layer}`` for those not
+        in ``"iconic"`` (a layered memory gives both; they must agree)."""
+        self.layer_of = layer_of
+        self._layer_exc, self._layer_exc_for = exceptions, layer_of
+
+    def _layers_now(self, ids: list[int]) -> Callable[[int], str]:
+        """id -> its layer now, for the ids of a look's events (a snapshot: later changes are not seen)."""
+        lay = self.layer_of
+        if lay is not self._layer_exc_for:  # set by hand: ask it now, per id
+            snap = {oid: lay(oid) for oid in ids}
+            return snap.__getitem__
+        exc = self._layer_exc(ids)
+        if not exc:
+            return _iconic_layer
+        return lambda oid: exc.get(oid, "iconic")
 
     def _event(self, t, kind, oid, **kw) -> MemoryEvent:
         if "layer" not in kw:
@@ -1138,18 +1160,28 @@ def _expand(p: _Flags) -> list:
     return out
 
 
-def _merge_events(t: float, agent, keep: list, sent: list, later: list) -> list[MemoryEvent]:
-    """The look's events in order: the ``sent`` ones where ``keep``, the ``later`` ones (``(kind
-    order, id, layer, displacement)``) made now elsewhere."""
-    it_sent, it_later = iter(sent), iter(later)
+def _merge_events(t: float, agent, kinds, ids: list, disp, keep, sent: list, lay) -> list[MemoryEvent]:
+    """The look's events in order: the ``sent`` ones where ``keep``, the others made now from the
+    look's flag arrays (``lay``: id -> its layer at the look)."""
+    it_sent = iter(sent)
+    K = _KIND_OF_ORDER
     out = []
-    for kept in keep:
+    for k, oid, d, kept in zip(kinds.tolist(), ids, disp.tolist(), keep.tolist()):
         if kept:
             out.append(next(it_sent))
         else:
-            k, oid, layer, d = next(it_later)
-            out.append(MemoryEvent(t, _KIND_OF_ORDER[k], oid, agent, layer, d))
+            out.append(
+                MemoryEvent(t, K[k], oid, agent, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None)
+            )
     return out
+
+
+def _iconic_layer(object_id: int) -> str:
+    return "iconic"
+
+
+def _no_exceptions(ids: list[int]) -> dict[int, str]:
+    return {}
 
 
 def clear_sensed(sensed: dict, ids) -> None:

@@ -164,7 +164,7 @@ class LayeredMemory:
             view2anchor=view2anchor,
             bodies=bodies,
         )
-        self.store.layer_of = self._first_layer
+        self.store.set_layer_source(self._first_layer, self._layer_exceptions)
         self.events = self.store.events
         self.agent = agent
         self.retention = {"iconic": iconic, "stm": stm, "ltm": ltm}
@@ -262,6 +262,12 @@ class LayeredMemory:
             return "iconic"
         item = self.store.item_of(object_id)
         return "stm" if item in self.stm else ("ltm" if item in self.ltm else "iconic")
+
+    def _layer_exceptions(self, ids: list[int]) -> dict[int, str]:
+        """``{id: _first_layer(id)}`` for the ids not in the iconic layer (all others: "iconic")."""
+        if not self._outside:
+            return {}
+        return {oid: self._first_layer(oid) for oid in self._outside.intersection(ids)}
 
     def _promote(self, oid: int, t: float, reasons: set[str], to_ltm: bool, out: list, stm: bool = True) -> None:
         e = self.stm.get(oid)
