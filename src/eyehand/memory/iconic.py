@@ -585,6 +585,20 @@ class IconicMemory:
         n = len(seg)
         return [e for e in events if not (e.object_id < n and seg[e.object_id])]
 
+    def muted(self, ids: list[int]) -> list[bool] | None:
+        """For the ids of events to send: which ones :meth:`observed` would leave out (body
+        segments while :attr:`events` wants none), or None when it would leave out none."""
+        if not ids or self.events.segments_wanted():
+            return None
+        seg = self._seg_lut
+        n = len(seg)
+        return [bool(oid < n and seg[oid]) for oid in ids]
+
+    def forget_held(self, object_ids: list[int]) -> None:
+        """Drop remembered objects at once (no event), by ids this memory holds (unchecked: a
+        caller that read them from :attr:`ids` at this look; see :meth:`forget_ids`)."""
+        self._remove_rows(self._lut[object_ids])
+
     def is_body(self, object_id: int) -> bool:
         """Is ``object_id`` a segment of a body (another agent's; the own body is never held)?"""
         return self.item_of(object_id) != int(object_id)

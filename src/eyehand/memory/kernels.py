@@ -454,6 +454,92 @@ def leaving_iconic(ids, times, outside_sorted, t, max_age, capacity):
 
 
 @numba.njit(cache=True, nogil=True)
+def leaving_iconic_lut(ids, times, outside_lut, t, max_age, capacity):
+    """``leaving_iconic`` with the ids outside the iconic layer given as an id-indexed mark array
+    (``outside_lut[id]`` nonzero; ids beyond its end are inside)."""
+    n = len(ids)
+    inside = np.ones(n, dtype=np.bool_)
+    nl = len(outside_lut)
+    for r in range(n):
+        i = ids[r]
+        if i < nl and outside_lut[i] != 0:
+            inside[r] = False
+    keep = inside.copy()
+    if max_age >= 0.0:
+        for r in range(n):
+            if not ((t - times[r]) <= max_age):
+                keep[r] = False
+    if capacity >= 0:
+        m = 0
+        for r in range(n):
+            if keep[r]:
+                m += 1
+        if m > capacity:
+            alive = np.empty(m, dtype=np.int64)
+            m = 0
+            for r in range(n):
+                if keep[r]:
+                    alive[m] = r
+                    m += 1
+            # np.lexsort((ids, -times)): most recent first, then the smaller id
+            o1 = np.argsort(ids[alive], kind="mergesort")
+            a1 = alive[o1]
+            o2 = np.argsort(-times[a1], kind="mergesort")
+            order = a1[o2]
+            for q in range(capacity, m):
+                keep[order[q]] = False
+    c = 0
+    for r in range(n):
+        if inside[r] and not keep[r]:
+            c += 1
+    out = np.empty(c, dtype=np.int64)
+    c = 0
+    for r in range(n):
+        if inside[r] and not keep[r]:
+            out[c] = r
+            c += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def losing_rows(ids, items, outside_lut, left_rows, dropped_sorted):
+    """The rows (ascending) outside the iconic layer (``outside_lut[id]`` nonzero) that are in
+    ``left_rows`` or whose item is in ``dropped_sorted`` (ascending): the candidates to forget."""
+    n = len(ids)
+    mark = np.zeros(n, dtype=np.bool_)
+    for r in left_rows:
+        mark[r] = True
+    nl, nd = len(outside_lut), len(dropped_sorted)
+    c = 0
+    for r in range(n):
+        i = ids[r]
+        if not (i < nl and outside_lut[i] != 0):
+            mark[r] = False
+            continue
+        if not mark[r] and nd:
+            q = np.searchsorted(dropped_sorted, items[r])
+            mark[r] = q < nd and dropped_sorted[q] == items[r]
+        if mark[r]:
+            c += 1
+    out = np.empty(c, dtype=np.int64)
+    c = 0
+    for r in range(n):
+        if mark[r]:
+            out[c] = r
+            c += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def mark_ids(lut, ids, value):
+    """lut[id] = value for the ids (those beyond its end skipped)."""
+    n = len(lut)
+    for i in ids:
+        if i < n:
+            lut[i] = value
+
+
+@numba.njit(cache=True, nogil=True)
 def pose_close(A, B, atol):
     """max |A - B| <= atol over the (4, 4) entries."""
     d = 0.0

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
+from operator import itemgetter
 
 import numpy as np
 
@@ -32,7 +33,9 @@ from .iconic import IconicMemory, check_time, optional_limit
 from .uncertainty import PositionUncertainty
 
 LAYERS = ("iconic", "stm", "ltm")
-_NONE = np.zeros(0, dtype=np.int64)
+_PROMOTED, _EVICTED, _FORGOTTEN = EventKind.PROMOTED, EventKind.EVICTED, EventKind.FORGOTTEN
+_O_PROMOTED, _O_EVICTED, _O_FORGOTTEN = (KIND_ORDER[k] for k in (_PROMOTED, _EVICTED, _FORGOTTEN))
+_BY_ID_KIND = itemgetter(0, 1)  # a pending event's (id, kind order)
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,7 +176,7 @@ class LayeredMemory:
         self.ltm: dict[int, LayerEntry] = {}
         # ids in the store but no longer in the iconic layer (held by STM/LTM only): a small set
         self._outside: set[int] = set()
-        self._outside_ids: np.ndarray | None = _NONE  # _outside sorted, as an array (None: to make)
+        self._out_lut = np.zeros(64, dtype=np.int8)  # id -> 1 while in _outside (the same set, for kernels)
         # a lower bound of the entries' ``refreshed`` per world layer (it only grows): no entry is
         # older than the age limit while the bound is not (the age scan is skipped)
         self._oldest = {"stm": np.inf, "ltm": np.inf}
@@ -211,10 +214,8 @@ class LayeredMemory:
         st = self.store
         ids_seen, items_seen, looked, in_scene = st.seen_in_cones(self.rules.look_cone, self.rules.scene_cone)
         if self._outside:  # seen: in the iconic layer again
-            before = len(self._outside)
             self._outside.difference_update(ids_seen.tolist())
-            if len(self._outside) != before:
-                self._outside_ids = None
+            _k.mark_ids(self._out_lut, ids_seen, 0)
         seen_items = set(items_seen.tolist())
         for layer in (self.stm, self.ltm):
             if len(layer) <= len(seen_items):
@@ -234,17 +235,20 @@ class LayeredMemory:
         task: set[int] = set()
         if self._task:  # task objects seen while LTM does not hold them: into LTM now
             task = {it for it in map(st.item_of, self._task.intersection(ids_seen.tolist())) if it not in self.ltm}
-        mine: list[MemoryEvent] = []
+        mine: list[tuple] = []
         stm_d, ltm_d = self.stm, self.ltm
-        for item in sorted(reasons.keys() | scene | task):
-            if item in scene and item not in reasons and item not in task and item not in stm_d:
-                f = ltm_d.get(item)
-                if f is not None:  # seen again in the scene only: _promote's refresh, inline (the common case)
-                    f.refreshed = t
-                    f.rehearsals = max(f.rehearsals, 1)
-                    f.last_rehearsal = t
-                    f.reasons.add("scene")
-                    continue
+        # seen again in the scene only, held by LTM and not STM: _promote's refresh (the common case;
+        # it makes no entry and no event, so it need not wait for the others' order)
+        refresh = scene.difference(reasons, task, stm_d).intersection(ltm_d)
+        for item in refresh:
+            f = ltm_d[item]
+            f.refreshed = t
+            if f.rehearsals < 1:
+                f.rehearsals = 1
+            f.last_rehearsal = t
+            f.reasons.add("scene")
+        rest = (reasons.keys() | scene | task) - refresh if refresh else reasons.keys() | scene | task
+        for item in sorted(rest):
             why = reasons.get(item, {"scene"} if item in scene else set())
             if item in task:
                 why = why | {"task"}
@@ -252,9 +256,35 @@ class LayeredMemory:
             stm = item in reasons or (item in task and not self.rules.reach_to_ltm)
             self._promote(item, t, why, to_ltm=to_ltm, out=mine, stm=stm)
         mine += self._forget_by_limits(t)
-        mine.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(self.store.observed(mine))
-        return events + mine
+        if not mine:
+            return events
+        return events + self._send(t, mine, lazy=True)
+
+    def _send(self, t: float, pending: list[tuple], lazy: bool = False) -> list[MemoryEvent] | LazyEvents:
+        """Make this memory's pending events (``(id, kind order, kind, layer, reason)`` tuples) in
+        delivery order (by id, then kind; ties in the order made), send those the log wants
+        (``IconicMemory.observed``) and return them all. ``lazy``: those not sent are made only
+        when read (a :class:`LazyEvents`)."""
+        pending.sort(key=_BY_ID_KIND)
+        agent = self.agent
+        muted = self.store.muted([p[0] for p in pending]) if pending else None
+        if muted is None or not lazy:
+            out = [MemoryEvent(t, kind, oid, agent, layer, None, why) for oid, _, kind, layer, why in pending]
+            self.events.emit_all(out if muted is None else [e for e, m in zip(out, muted) if not m])
+            return out
+        sent = [MemoryEvent(t, kind, oid, agent, layer, None, why) for (oid, _, kind, layer, why), m in zip(pending, muted) if not m]
+        self.events.emit_all(sent)
+        if len(sent) == len(pending):
+            return sent
+
+        def make() -> list[MemoryEvent]:
+            it = iter(sent)
+            return [
+                next(it) if not m else MemoryEvent(t, kind, oid, agent, layer, None, why)
+                for (oid, _, kind, layer, why), m in zip(pending, muted)
+            ]
+
+        return LazyEvents(len(pending), make)
 
     def _first_layer(self, object_id: int) -> str:
         """The first layer holding ``object_id`` (``"iconic"`` for one just seen or not held)."""
@@ -284,7 +314,7 @@ class LayeredMemory:
         elif e is None:
             e = self.stm[oid] = LayerEntry(oid, t, t, 1, set(reasons), t)
             self._oldest["stm"] = min(self._oldest["stm"], t)
-            out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="stm", reason=_why(reasons)))
+            out.append((oid, _O_PROMOTED, _PROMOTED, "stm", _why(reasons)))
         else:
             if t - e.last_rehearsal >= self.rules.rehearsal_interval:
                 e.rehearsals += 1
@@ -296,7 +326,7 @@ class LayeredMemory:
             if f is None:
                 self.ltm[oid] = LayerEntry(oid, t, t, e.rehearsals, set(e.reasons), e.last_rehearsal)
                 self._oldest["ltm"] = min(self._oldest["ltm"], t)
-                out.append(MemoryEvent(t, EventKind.PROMOTED, oid, self.agent, layer="ltm", reason=_why(reasons)))
+                out.append((oid, _O_PROMOTED, _PROMOTED, "ltm", _why(reasons)))
             else:
                 f.refreshed = t
                 f.rehearsals = max(f.rehearsals, e.rehearsals)
@@ -321,12 +351,11 @@ class LayeredMemory:
         if not now:
             return []
         self._last = t
-        out: list[MemoryEvent] = []
+        out: list[tuple] = []
         for item in sorted({self.store.item_of(oid) for oid in now}):
             self._promote(item, t, {"task"}, self.rules.reach_to_ltm, out, stm=not self.rules.reach_to_ltm)
         out += self._forget_by_limits(t)
-        out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(self.store.observed(out))
+        self._send(t, out)
         return now
 
     @property
@@ -350,7 +379,7 @@ class LayeredMemory:
         if self._last is not None and t < self._last:
             raise ValueError(f"time must not go back: got {t!r} after {self._last!r}")
         self._last = t
-        out: list[MemoryEvent] = []
+        out: list[tuple] = []
         self._promote(
             self.store.item_of(object_id),
             t,
@@ -359,25 +388,22 @@ class LayeredMemory:
             out,
         )
         out += self._forget_by_limits(t)  # capacities hold after every promotion
-        out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(self.store.observed(out))
+        self._send(t, out)
         return True
 
-    def _forget_by_limits(self, t: float) -> list[MemoryEvent]:
+    def _forget_by_limits(self, t: float) -> list[tuple]:
         """Apply the layers' limits. ``forgotten`` only where the belief goes (no layer holds it
-        any more), ``evicted`` where it leaves one layer and another still holds it."""
-        out: list[MemoryEvent] = []
+        any more), ``evicted`` where it leaves one layer and another still holds it. Returns the
+        events as ``(id, kind order, kind, layer, None)`` tuples (see :meth:`_send`)."""
+        out: list[tuple] = []
         st = self.store
         # iconic layer (per stored id): by time since seen, then capacity by recency (ties: smaller id kept)
         ids, times, items = st.ids, st.last_seen, st.items
-        out_ids = self._outside_ids
-        if out_ids is None:
-            out_ids = self._outside_ids = np.array(sorted(self._outside), dtype=np.int64) if self._outside else _NONE
         r = self.retention["iconic"]
-        left_rows = _k.leaving_iconic(
+        left_rows = _k.leaving_iconic_lut(
             ids,
             times,
-            out_ids,
+            self._out_lut,
             t,
             -1.0 if r.max_age is None else float(r.max_age),
             -1 if r.capacity is None else int(r.capacity),
@@ -385,8 +411,7 @@ class LayeredMemory:
         left = ids[left_rows].tolist()
         if left:
             self._outside.update(left)
-            self._outside_ids = None
-        left_layer = dict.fromkeys(left, "iconic")  # id -> the layer it left last
+            self._mark_outside(left)
         dropped: dict[int, str] = {}  # item -> the world layer it left last
         for name, layer in (("stm", self.stm), ("ltm", self.ltm)):
             r = self.retention[name]
@@ -406,36 +431,42 @@ class LayeredMemory:
         if not left and not dropped:
             return out
         # which stored ids lose their belief: outside the iconic layer, their item in no world layer
-        if dropped:
-            outside = self._outside
-            cand = [
-                (oid, int(it))
-                for oid, it in zip(ids.tolist(), items.tolist())
-                if oid in outside and (oid in left_layer or it in dropped)
-            ]
+        if dropped:  # the rows outside it that just left it or whose item was dropped, storage order
+            rows = _k.losing_rows(ids, items, self._out_lut, left_rows, np.array(sorted(dropped), dtype=np.int64))
+            cand = list(zip(ids[rows].tolist(), items[rows].tolist()))
         else:  # only the rows that left the iconic layer (all outside it now), in storage order
             cand = list(zip(left, items[left_rows].tolist()))
-        gone = [oid for oid, it in cand if it not in self.stm and it not in self.ltm]
-        gone_set = set(gone)
-        for oid in left:
-            if oid not in gone_set:
-                out.append(MemoryEvent(t, EventKind.EVICTED, oid, self.agent, layer="iconic"))
-        gone_items = {it for oid, it in cand if oid in gone_set}
-        for item, name in dropped.items():
-            if item not in gone_items:
-                out.append(MemoryEvent(t, EventKind.EVICTED, item, self.agent, layer=name))
-        for oid, it in cand:
-            if oid in gone_set:
-                out.append(
-                    MemoryEvent(
-                        t, EventKind.FORGOTTEN, oid, self.agent, layer=dropped.get(it, left_layer.get(oid, "iconic"))
-                    )
-                )
+        stm_d, ltm_d = self.stm, self.ltm
+        gone = [oid for oid, it in cand if it not in stm_d and it not in ltm_d]
+        if len(gone) == len(cand) and not dropped:  # all of them forgotten (the common case)
+            out.extend((oid, _O_FORGOTTEN, _FORGOTTEN, "iconic", None) for oid in gone)
+        else:
+            gone_set = set(gone)
+            left_layer = dict.fromkeys(left, "iconic")  # id -> the layer it left last
+            for oid in left:
+                if oid not in gone_set:
+                    out.append((oid, _O_EVICTED, _EVICTED, "iconic", None))
+            gone_items = {it for oid, it in cand if oid in gone_set}
+            for item, name in dropped.items():
+                if item not in gone_items:
+                    out.append((item, _O_EVICTED, _EVICTED, name, None))
+            for oid, it in cand:
+                if oid in gone_set:
+                    out.append((oid, _O_FORGOTTEN, _FORGOTTEN, dropped.get(it, left_layer.get(oid, "iconic")), None))
         if gone:
             self._outside.difference_update(gone)
-            self._outside_ids = None
-            st.forget_ids(gone)
+            _k.mark_ids(self._out_lut, np.array(gone, dtype=np.int64), 0)
+            st.forget_held(gone)
         return out
+
+    def _mark_outside(self, ids: list[int]) -> None:
+        """Set the ids' marks in ``_out_lut`` (grown to hold them)."""
+        top = max(ids)
+        if top >= len(self._out_lut):
+            lut = np.zeros(max(2 * len(self._out_lut), top + 1), dtype=np.int8)
+            lut[: len(self._out_lut)] = self._out_lut
+            self._out_lut = lut
+        self._out_lut[ids] = 1
 
     def decay(self, time: float) -> list[MemoryEvent]:
         """Apply every layer's age limit at ``time`` without a look."""
@@ -444,9 +475,7 @@ class LayeredMemory:
             raise ValueError(f"time must not go back: got {t!r} after {self._last!r}")
         self._last = t
         out = self._forget_by_limits(t)
-        out.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(self.store.observed(out))
-        return out
+        return self._send(t, out) if out else []
 
     # ---------------------------------------------------------------- queries
     def layers_of(self, object_id) -> tuple[str, ...]:
@@ -482,13 +511,14 @@ class LayeredMemory:
         self.store.forget(object_id)
         if object_id is None:
             self._outside.clear()
-            self._outside_ids = None
+            self._out_lut[:] = 0
             self.stm.clear()
             self.ltm.clear()
             return
         oid = check_object_id(object_id)
         self._outside.discard(oid)
-        self._outside_ids = None
+        if oid < len(self._out_lut):
+            self._out_lut[oid] = 0
         item = self.store.item_of(oid)
         if item == oid or not any(self.store.item_of(i) == item for i in self.store.known_ids()):
             self.stm.pop(item, None)  # a body item stays while some of its segments are held
@@ -559,19 +589,18 @@ class LayeredMemory:
             return events
         self._last = t
         self._outside.discard(oid)
-        self._outside_ids = None
+        if oid < len(self._out_lut):
+            self._out_lut[oid] = 0
         item = self.store.item_of(oid)
         for layer in (self.stm, self.ltm):
             entry = layer.get(item)
             if entry is not None:
                 entry.refreshed = t
-        mine: list[MemoryEvent] = []
+        mine: list[tuple] = []
         if sense == "touch":
             self._promote(item, t, {"reach_target"}, self.rules.reach_to_ltm, mine)
         mine += self._forget_by_limits(t)
-        mine.sort(key=lambda e: (e.object_id, KIND_ORDER[e.kind]))
-        self.events.emit_all(self.store.observed(mine))
-        return events + mine
+        return events + self._send(t, mine)
 
     def observe_heard(self, object_id, p_in_view, cov_in_view, time: float, eye2world=None) -> list:
         """Where ``object_id`` was heard: see :meth:`observe_sensed`."""
