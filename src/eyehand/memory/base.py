@@ -328,9 +328,15 @@ def _checked_view(view):
 
 def is_vision_percept(obj) -> bool:
     """Is ``obj`` a vision ``Percept`` (exactly that type: its queries and arrays are trusted)?"""
-    from ..vision.percept import Percept
+    global _PERCEPT
+    if _PERCEPT is None:
+        from ..vision.percept import Percept
 
-    return type(obj) is Percept
+        _PERCEPT = Percept
+    return type(obj) is _PERCEPT
+
+
+_PERCEPT: type | None = None  # vision.percept.Percept, imported on first use (memory stays light)
 
 
 def observations_from_points(ids, P_in_view, time: float, pixel_count: int = 0) -> dict[int, Observation]:

@@ -236,6 +236,8 @@ class LazyEvents(Sequence):
     __hash__ = None  # type: ignore[assignment]  # unhashable, as a list
 
     def __add__(self, other) -> LazyEvents:
+        if isinstance(other, LazyEvents):  # both made when read
+            return LazyEvents(self._n + len(other), lambda: self._list() + other._list())
         tail = list(other)
         return LazyEvents(self._n + len(tail), lambda: self._list() + tail)
 

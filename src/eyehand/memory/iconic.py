@@ -19,7 +19,6 @@ import numpy as np
 
 from ..transforms import (
     apply,
-    cartesian_from_spherical,
     invert,
     spherical_from_cartesian,
 )
@@ -532,7 +531,15 @@ class IconicMemory:
     def _items_of(self, ids: np.ndarray) -> np.ndarray:
         """Item ids of the ids (itself for an object, the body's id for a segment, _OWN for the
         agent's own body); the lookup is asked once per id."""
-        top = int(ids.max())
+        items = self._item_lut[ids] if int(ids.max()) < len(self._item_lut) else None
+        if items is None or not items.all():
+            top, unknown = _k.unknown_items(ids, self._item_lut)
+            self._resolve_items(int(top), unknown)
+            items = self._item_lut[ids]
+        return items
+
+    def _resolve_items(self, top: int, unknown: np.ndarray) -> None:
+        """Grow the lookups to hold ``top`` and ask ``bodies`` about the ``unknown`` ids (in order)."""
         if top >= len(self._item_lut):
             size = max(2 * len(self._item_lut), top + 1)
             lut = np.zeros(size, dtype=np.int64)
@@ -541,26 +548,21 @@ class IconicMemory:
             seg = np.zeros(max(size, len(self._seg_lut)), dtype=np.int8)
             seg[: len(self._seg_lut)] = self._seg_lut
             self._seg_lut = seg
-        items = self._item_lut[ids]
-        unknown = items == 0
-        if unknown.any():
-            for oid in ids[unknown].tolist():
-                b = None if self._bodies is None else self._bodies(oid)
-                if b is None:
-                    item = oid
-                else:
-                    owner, item = b
-                    item = _OWN if (self.agent is not None and owner == self.agent) else check_object_id(item)
-                    self._seg_lut[oid] = 1
-                    if item != _OWN:  # the id standing for a body: its events are a body's too
-                        if item >= len(self._seg_lut):
-                            seg = np.zeros(max(2 * len(self._seg_lut), item + 1), dtype=np.int8)
-                            seg[: len(self._seg_lut)] = self._seg_lut
-                            self._seg_lut = seg
-                        self._seg_lut[item] = 1
-                self._item_lut[oid] = item
-            items = self._item_lut[ids]
-        return items
+        for oid in unknown.tolist():
+            b = None if self._bodies is None else self._bodies(oid)
+            if b is None:
+                item = oid
+            else:
+                owner, item = b
+                item = _OWN if (self.agent is not None and owner == self.agent) else check_object_id(item)
+                self._seg_lut[oid] = 1
+                if item != _OWN:  # the id standing for a body: its events are a body's too
+                    if item >= len(self._seg_lut):
+                        seg = np.zeros(max(2 * len(self._seg_lut), item + 1), dtype=np.int8)
+                        seg[: len(self._seg_lut)] = self._seg_lut
+                        self._seg_lut = seg
+                    self._seg_lut[item] = 1
+            self._item_lut[oid] = item
 
     def item_of(self, object_id: int) -> int:
         """The memory item ``object_id`` belongs to: itself, or the id standing for its body."""
@@ -610,25 +612,24 @@ class IconicMemory:
             return np.zeros(0, dtype=np.int64)
         ids, sph, times, pix, cut, sig = observation_arrays(observations)
         ids = np.ascontiguousarray(ids, dtype=np.int64)
-        items = self._items_of(ids)
-        top = int(ids.max())
+        top, unknown = _k.unknown_items(ids, self._item_lut)  # one pass: the largest id, the new ones
+        top = int(top)
+        if len(unknown) or top >= len(self._item_lut):
+            self._resolve_items(top, unknown)
         if top >= len(self._lut):
             lut = np.full(max(2 * len(self._lut), top + 1), -1, dtype=np.int64)
             lut[: len(self._lut)] = self._lut
             self._lut = lut
         if self._n + k > len(self._ids):
             self._alloc(max(2 * len(self._ids), self._n + k))
-        sph = np.ascontiguousarray(sph, dtype=np.float64)
-        P_view = cartesian_from_spherical(sph)
         rows = np.empty(k, dtype=np.int64)
         flags = np.empty(k, dtype=np.int64)
         disp = np.empty(k, dtype=np.float64)
         n0 = self._n
         self._n = _k.integrate(
             ids,
-            items,
-            P_view,
-            np.ascontiguousarray(sph[:, 0]),
+            self._item_lut,
+            np.ascontiguousarray(sph, dtype=np.float64),
             np.ascontiguousarray(times, dtype=np.float64),
             np.ascontiguousarray(pix, dtype=np.int64),
             np.ascontiguousarray(cut, dtype=np.int64),

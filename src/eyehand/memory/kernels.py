@@ -118,9 +118,8 @@ def _refine(M, P, S, z, var, ratio, extra, P_out, S_out, one, Sv):
 @numba.njit(cache=True, nogil=True)
 def integrate(
     ids,
-    items,
-    P_view_new,
-    dist_new,
+    item_lut,
+    sph,
     times,
     pix,
     cut,
@@ -152,8 +151,10 @@ def integrate(
 ):
     """Store one look's observations (k of them) in the rows; the store has room for n + k rows.
 
-    ``unc`` = (sigma0_depth, k_depth, exponent, lateral_ratio, reference_distance,
-    scale_with_distance). Observations of the own body (``items == OWN``) are skipped
+    ``sph`` (k, 3): the observations' (distance, azimuth, elevation), made into view-frame points
+    as ``transforms.cartesian_from_spherical`` makes them; ``item_lut``: id -> item id (every id
+    resolved). ``unc`` = (sigma0_depth, k_depth, exponent, lateral_ratio, reference_distance,
+    scale_with_distance). Observations of the own body (item ``OWN``) are skipped
     (``rows_out`` -1). Fills ``rows_out`` (k,), ``flags_out`` (k,) (F_* bits) and ``disp_out``
     (k,) (the displacement of a moved one). Returns the new row count.
 
@@ -162,6 +163,9 @@ def integrate(
     another order (``_mm3t``).
     """
     k = len(ids)
+    items = np.empty(k, dtype=np.int64)
+    for j in range(k):
+        items[j] = item_lut[ids[j]]
     M = V2A[:3, :3]
     sigma0, k_depth, expo, lat_ratio, ref_d, scale_on = unc[0], unc[1], unc[2], unc[3], unc[4], unc[5]
     k_eff = 0
@@ -184,9 +188,12 @@ def integrate(
         if items[j] == OWN:
             continue
         oid = ids[j]
-        p0, p1, p2 = P_view_new[j, 0], P_view_new[j, 1], P_view_new[j, 2]
+        dj, chi, psi = sph[j, 0], sph[j, 1], sph[j, 2]
+        c_psi = math.cos(psi)  # cartesian_from_spherical, the same operations
+        p0 = dj * c_psi * math.sin(chi)
+        p1 = dj * c_psi * math.cos(chi)
+        p2 = dj * math.sin(psi)
         _apply_row(V2A, p0, p1, p2, Z, j, one)
-        dj = dist_new[j]
         u0, u1, u2 = p0 / dj, p1 / dj, p2 / dj
         for a in range(3):
             U[j, a] = _mm3t(u0, u1, u2, M, a, one)
@@ -322,10 +329,31 @@ def integrate(
         st_S_est[r, :, :] = S_new[j]
         st_U_anchor[r, :] = U[j]
         st_time[r] = times[j]
-        st_dist[r] = dist_new[j]
+        st_dist[r] = sph[j, 0]
         st_pix[r] = pix[j]
         st_status[r] = PART if c_j != 0 else SEEN
     return n
+
+
+@numba.njit(cache=True, nogil=True)
+def unknown_items(ids, item_lut):
+    """``(top, unknown)``: the largest id, and the ids (in order) with no item in ``item_lut`` yet
+    (0 there, or beyond its end)."""
+    n = len(item_lut)
+    top = 0
+    m = 0
+    for i in ids:
+        if i > top:
+            top = i
+        if i >= n or item_lut[i] == 0:
+            m += 1
+    out = np.empty(m, dtype=np.int64)
+    m = 0
+    for i in ids:
+        if i >= n or item_lut[i] == 0:
+            out[m] = i
+            m += 1
+    return top, out
 
 
 @numba.njit(cache=True, nogil=True)
