@@ -80,6 +80,28 @@ class MemoryEvent:
 
 Subscriber = Callable[[MemoryEvent], None]
 
+_NEW = object.__new__
+_SET = tuple(
+    MemoryEvent.__dict__[f].__set__ for f in ("time", "kind", "object_id", "agent", "layer", "displacement", "reason")
+)
+
+
+def make_event(time: float, kind: EventKind, object_id: int, agent, layer, displacement, reason) -> MemoryEvent:
+    """``MemoryEvent(time, kind, object_id, agent, layer, displacement, reason)``, the fields as
+    given (no conversion or check: for the memories' own well-formed values), made in about half
+    the time of the dataclass's frozen ``__init__``."""
+    e = _NEW(MemoryEvent)
+    s0, s1, s2, s3, s4, s5, s6 = _SET
+    s0(e, time)
+    s1(e, kind)
+    s2(e, object_id)
+    s3(e, agent)
+    s4(e, layer)
+    s5(e, displacement)
+    s6(e, reason)
+    return e
+
+
 
 class EventLog:
     """Keeps events, calls subscribers and forwards to a telemetry sink.

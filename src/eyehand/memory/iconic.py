@@ -45,7 +45,7 @@ from .base import (
     is_vision_percept,
     unpack_percept,
 )
-from .events import KIND_ORDER, EventKind, EventLog, LazyEvents, MemoryEvent
+from .events import KIND_ORDER, EventKind, EventLog, LazyEvents, MemoryEvent, make_event
 from .uncertainty import PositionUncertainty, covariance_along, sample_along
 
 _FRAMES = ("view", "world", "shoulder", "anchor")
@@ -147,7 +147,9 @@ def observation_arrays(observations) -> tuple:
         sig: Any = getattr(tab, "sigma", None)
         if cut is None or sig is None:
             cut, sig = np.zeros(k, dtype=np.int64), np.zeros((k, 3))
-        return tab.ids, tab.sph, np.full(k, tab.time), tab.pixels, cut, sig
+        times = np.empty(k)
+        times.fill(tab.time)
+        return tab.ids, tab.sph, times, tab.pixels, cut, sig
     ids = np.fromiter((o.object_id for o in observations), dtype=np.int64, count=k)
     sph = np.array([(o.distance, o.azimuth, o.elevation) for o in observations], dtype=np.float64)
     times = np.fromiter((o.time for o in observations), dtype=np.float64, count=k)
@@ -456,14 +458,7 @@ class IconicMemory:
             else:
                 kl, il, dl = kinds[rows].tolist(), ids[rows].tolist(), disp[rows].tolist()
             sent = [
-                MemoryEvent(
-                    t,
-                    K[k],
-                    oid,
-                    agent,
-                    "iconic" if k == _O_FORGOT else lay(oid),
-                    d if k == _O_MOVED else None,
-                )
+                make_event(t, K[k], oid, agent, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None, None)
                 for k, oid, d in zip(kl, il, dl)
             ]
             self.events.emit_all(sent)
@@ -1186,7 +1181,9 @@ def _merge_events(t: float, agent, kinds, ids: list, disp, keep, sent: list, lay
             out.append(next(it_sent))
         else:
             out.append(
-                MemoryEvent(t, K[k], oid, agent, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None)
+                make_event(
+                    t, K[k], oid, agent, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None, None
+                )
             )
     return out
 

@@ -28,7 +28,7 @@ import numpy as np
 from ..validate import check_nonnegative, check_positive
 from . import kernels as _k
 from .base import REASONS, Belief, ViewQuery, check_object_id
-from .events import KIND_ORDER, EventKind, EventLog, LazyEvents, MemoryEvent
+from .events import KIND_ORDER, EventKind, EventLog, LazyEvents, MemoryEvent, make_event
 from .iconic import IconicMemory, check_time, optional_limit
 from .uncertainty import PositionUncertainty
 
@@ -213,8 +213,9 @@ class LayeredMemory:
         self._last = t
         st = self.store
         ids_seen, items_seen, looked, in_scene = st.seen_in_cones(self.rules.look_cone, self.rules.scene_cone)
+        seen_list = ids_seen.tolist()
         if self._outside:  # seen: in the iconic layer again
-            self._outside.difference_update(ids_seen.tolist())
+            self._outside.difference_update(seen_list)
             _k.mark_ids(self._out_lut, ids_seen, 0)
         seen_items = set(items_seen.tolist())
         for layer in (self.stm, self.ltm):
@@ -234,7 +235,7 @@ class LayeredMemory:
                 reasons.setdefault(st.item_of(oid), set()).add("moving")
         task: set[int] = set()
         if self._task:  # task objects seen while LTM does not hold them: into LTM now
-            task = {it for it in map(st.item_of, self._task.intersection(ids_seen.tolist())) if it not in self.ltm}
+            task = {it for it in map(st.item_of, self._task.intersection(seen_list)) if it not in self.ltm}
         mine: list[tuple] = []
         stm_d, ltm_d = self.stm, self.ltm
         # seen again in the scene only, held by LTM and not STM: _promote's refresh (the common case;
@@ -269,10 +270,10 @@ class LayeredMemory:
         agent = self.agent
         muted = self.store.muted([p[0] for p in pending]) if pending else None
         if muted is None or not lazy:
-            out = [MemoryEvent(t, kind, oid, agent, layer, None, why) for oid, _, kind, layer, why in pending]
+            out = [make_event(t, kind, oid, agent, layer, None, why) for oid, _, kind, layer, why in pending]
             self.events.emit_all(out if muted is None else [e for e, m in zip(out, muted) if not m])
             return out
-        sent = [MemoryEvent(t, kind, oid, agent, layer, None, why) for (oid, _, kind, layer, why), m in zip(pending, muted) if not m]
+        sent = [make_event(t, kind, oid, agent, layer, None, why) for (oid, _, kind, layer, why), m in zip(pending, muted) if not m]
         self.events.emit_all(sent)
         if len(sent) == len(pending):
             return sent
@@ -280,7 +281,7 @@ class LayeredMemory:
         def make() -> list[MemoryEvent]:
             it = iter(sent)
             return [
-                next(it) if not m else MemoryEvent(t, kind, oid, agent, layer, None, why)
+                next(it) if not m else make_event(t, kind, oid, agent, layer, None, why)
                 for (oid, _, kind, layer, why), m in zip(pending, muted)
             ]
 

@@ -73,6 +73,7 @@ from ..collision import (
 )
 from ..hearing import AuditoryObservation, HearingParams, heard_covariance
 from ..memory.base import MemoryModel
+from ..memory.events import EventKind
 from ..motion import grip
 from ..motion.gait import WalkPlan, cadence, plan_walk, walk_pose
 from ..motion.noise import signal_dependent
@@ -1574,7 +1575,9 @@ class Agent:
         if obj is None or obj.owner is None:
             # the agent's event list (summary.json) keeps objects; body segments (hundreds in a
             # crowd) go to the listeners (telemetry) only
-            self.events.append((float(ev.time), str(getattr(ev.kind, "value", ev.kind)), name))
+            kind = ev.kind  # an EventKind's value read directly (its ``value`` property costs more)
+            value = kind._value_ if type(kind) is EventKind else getattr(kind, "value", kind)
+            self.events.append((float(ev.time), str(value), name))
         if w.hears_events:
             w.notify_event(self.name, ev, name)
 
