@@ -1575,8 +1575,8 @@ class Agent:
         if obj is None or obj.owner is None:
             # the agent's event list (summary.json) keeps objects; body segments (hundreds in a
             # crowd) go to the listeners (telemetry) only
-            kind = ev.kind  # an EventKind's value read directly (its ``value`` property costs more)
-            value = kind._value_ if type(kind) is EventKind else getattr(kind, "value", kind)
+            kind = ev.kind  # an EventKind is the str of its value (read so: its ``value`` property costs more)
+            value = str.__str__(kind) if type(kind) is EventKind else getattr(kind, "value", kind)
             self.events.append((float(ev.time), str(value), name))
         if w.hears_events:
             w.notify_event(self.name, ev, name)
