@@ -102,7 +102,6 @@ def make_event(time: float, kind: EventKind, object_id: int, agent, layer, displ
     return e
 
 
-
 class EventLog:
     """Keeps events, calls subscribers and forwards to a telemetry sink.
 

@@ -458,7 +458,9 @@ class IconicMemory:
             else:
                 kl, il, dl = kinds[rows].tolist(), ids[rows].tolist(), disp[rows].tolist()
             sent = [
-                make_event(t, K[k], oid, agent, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None, None)
+                make_event(
+                    t, K[k], oid, agent, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None, None
+                )
                 for k, oid, d in zip(kl, il, dl)
             ]
             self.events.emit_all(sent)
@@ -482,7 +484,9 @@ class IconicMemory:
         self.events.emit_all(out)
         return out
 
-    def set_layer_source(self, layer_of: Callable[[int], str], exceptions: Callable[[list[int]], dict[int, str]]) -> None:
+    def set_layer_source(
+        self, layer_of: Callable[[int], str], exceptions: Callable[[list[int]], dict[int, str]]
+    ) -> None:
         """Name the layers of the events: ``layer_of(id)`` the first layer holding an id, and
         ``exceptions(ids)`` the same answer for many ids at once, as ``{id: layer}`` for those not
         in ``"iconic"`` (a layered memory gives both; they must agree)."""

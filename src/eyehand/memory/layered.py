@@ -259,21 +259,33 @@ class LayeredMemory:
         mine += self._forget_by_limits(t)
         if not mine:
             return events
-        return events + self._send(t, mine, lazy=True)
+        return events + self._send_lazy(t, mine)
 
-    def _send(self, t: float, pending: list[tuple], lazy: bool = False) -> list[MemoryEvent] | LazyEvents:
+    def _send(self, t: float, pending: list[tuple]) -> list[MemoryEvent]:
         """Make this memory's pending events (``(id, kind order, kind, layer, reason)`` tuples) in
         delivery order (by id, then kind; ties in the order made), send those the log wants
-        (``IconicMemory.observed``) and return them all. ``lazy``: those not sent are made only
-        when read (a :class:`LazyEvents`)."""
+        (``IconicMemory.observed``) and return them all."""
         pending.sort(key=_BY_ID_KIND)
         agent = self.agent
-        muted = self.store.muted([p[0] for p in pending]) if pending else None
-        if muted is None or not lazy:
+        muted = self.store.muted([p[0] for p in pending])
+        out = [make_event(t, kind, oid, agent, layer, None, why) for oid, _, kind, layer, why in pending]
+        self.events.emit_all(out if muted is None else [e for e, m in zip(out, muted) if not m])
+        return out
+
+    def _send_lazy(self, t: float, pending: list[tuple]) -> list[MemoryEvent] | LazyEvents:
+        """:meth:`_send`, but the events not sent are made only when read (a :class:`LazyEvents`)."""
+        pending.sort(key=_BY_ID_KIND)
+        agent = self.agent
+        muted = self.store.muted([p[0] for p in pending])
+        if muted is None:
             out = [make_event(t, kind, oid, agent, layer, None, why) for oid, _, kind, layer, why in pending]
-            self.events.emit_all(out if muted is None else [e for e, m in zip(out, muted) if not m])
+            self.events.emit_all(out)
             return out
-        sent = [make_event(t, kind, oid, agent, layer, None, why) for (oid, _, kind, layer, why), m in zip(pending, muted) if not m]
+        sent = [
+            make_event(t, kind, oid, agent, layer, None, why)
+            for (oid, _, kind, layer, why), m in zip(pending, muted)
+            if not m
+        ]
         self.events.emit_all(sent)
         if len(sent) == len(pending):
             return sent
