@@ -481,3 +481,29 @@ def test_forget_held_is_forget_ids():
     assert a._n == b._n and a._row == b._row
     for name in FIELDS:
         assert getattr(a, name)[: a._n].tobytes() == getattr(b, name)[: b._n].tobytes()
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_unseen_look_kernel_is_the_three_calls_it_fused(seed):
+    """``unseen_look`` = ``unseen_rows`` + ``query_image`` + ``classify_unseen`` (+ the rows' ids)."""
+    rng = np.random.default_rng(seed)
+    h, w = 24, 32
+    cam = np.array([w / 2, h / 2, 20.0, 20.0, float(w), float(h), 0.1, 30.0, 0.8, 0.6])
+    for _ in range(30):
+        n = int(rng.integers(0, 50))
+        P = rng.normal(0.0, 2.0, (n + 5, 3)) + (0.0, 3.0, 0.0)
+        ids_img = rng.choice([0, 0, 3, 9], size=(h, w)).astype(np.int32)
+        depth = rng.uniform(0.5, 8.0, (h, w)).astype(np.float32)
+        status = rng.integers(0, 6, n + 5).astype(np.int8)
+        pix = rng.choice([0, 2, 8, 40], n + 5).astype(np.int64)
+        st_ids = rng.permutation(np.arange(1, n + 6)).astype(np.int64)
+        seen = np.sort(rng.choice(np.arange(n), size=int(rng.integers(0, n + 1)), replace=False)).astype(np.int64)
+        s1, s2 = status.copy(), status.copy()
+        rows, flags, ids = kernels.unseen_look(n, seen, P, ids_img, depth, cam, 0.05, s1, pix, st_ids, 8)
+        r = kernels.unseen_rows(n, seen)
+        in_view, covered = np.empty(len(r), dtype=bool), np.empty(len(r), dtype=bool)
+        kernels.query_image(r, P, ids_img, depth, cam, 0.05, in_view, covered)
+        f = np.empty(len(r), dtype=np.int64)
+        kernels.classify_unseen(r, in_view, covered, True, s2, pix, 8, f)
+        assert rows.tolist() == r.tolist() and flags.tolist() == f.tolist() and ids.tolist() == st_ids[r].tolist()
+        assert s1.tolist() == s2.tolist()

@@ -247,6 +247,8 @@ class IconicMemory:
         self._last_look: float | None = None
         self._unc_of: PositionUncertainty | None = None
         self._unc = np.zeros(6)
+        self._cam_of = None  # the camera _cam holds (a vision Camera: frozen)
+        self._cam = np.zeros(10)
         self._n = 0
         self._lut = np.full(64, -1, dtype=np.int64)  # id -> row (-1: not held)
         self._alloc(16)
@@ -665,18 +667,29 @@ class IconicMemory:
         n = self._n
         if n == len(seen_rows):
             return
+        if view is not None and is_vision_percept(view):  # the percept's place queries: all in one kernel call
+            percept: Any = view
+            rows, flags, ids = _k.unseen_look(
+                n,
+                seen_rows,
+                self._P_view,
+                percept.ids,
+                percept.depth,
+                self._camera_params(percept.camera),
+                _COVER_MARGIN,
+                self._status,
+                self._pix,
+                self._ids,
+                MIN_ABSENT_PIXELS,
+            )
+            if len(rows):
+                events.append(_Flags(1, flags, ids))
+            return
         r = _k.unseen_rows(n, seen_rows)
         if len(r) == 0:
             return
         if view is None:
             in_view = covered = np.zeros(len(r), dtype=bool)
-        elif is_vision_percept(view):  # its places_in_view / places_covered, in one kernel call
-            percept: Any = view
-            c = percept.camera
-            cam = (c.cx, c.cy, c.fx, c.fy, float(c.width), float(c.height), c.near, c.far, c.tan_half_h, c.tan_half_v)
-            in_view = np.empty(len(r), dtype=bool)
-            covered = np.empty(len(r), dtype=bool)
-            _k.query_image(r, self._P_view, percept.ids, percept.depth, cam, _COVER_MARGIN, in_view, covered)
         else:
             P = self._P_view[r]
             in_view = _batched(view, "places_in_view", "place_in_view", P)
@@ -686,6 +699,16 @@ class IconicMemory:
         flags = np.empty(len(r), dtype=np.int64)
         _k.classify_unseen(r, in_view, covered, view is not None, self._status, self._pix, MIN_ABSENT_PIXELS, flags)
         events.append(_Flags(1, flags, self._ids[r]))
+
+    def _camera_params(self, c) -> np.ndarray:
+        """A vision camera as ``kernels.query_image`` reads it (kept for the last camera: it is frozen)."""
+        if c is not self._cam_of:
+            self._cam = np.array(
+                [c.cx, c.cy, c.fx, c.fy, float(c.width), float(c.height), c.near, c.far, c.tan_half_h, c.tan_half_v],
+                dtype=np.float64,
+            )
+            self._cam_of = c
+        return self._cam
 
     def _forget_by_limits(self, t: float, events: list) -> None:
         n = self._n

@@ -621,6 +621,23 @@ def query_image(rows, P_view, id_img, depth_img, cam, margin, in_view_out, cover
             covered_out[q] = id_img[j, i] != 0 and depth_img[j, i] < y - margin
 
 
+@numba.njit(cache=True, nogil=True)
+def unseen_look(n, seen_rows, P_view, id_img, depth_img, cam, margin, st_status, st_pix, st_ids, min_absent_pixels):
+    """``unseen_rows``, ``query_image`` on a vision percept's images and ``classify_unseen`` in one
+    call: returns the unseen rows (ascending), their F_* flags and their ids."""
+    rows = unseen_rows(n, seen_rows)
+    m = len(rows)
+    in_view = np.empty(m, dtype=np.bool_)
+    covered = np.empty(m, dtype=np.bool_)
+    query_image(rows, P_view, id_img, depth_img, cam, margin, in_view, covered)
+    flags = np.empty(m, dtype=np.int64)
+    classify_unseen(rows, in_view, covered, True, st_status, st_pix, min_absent_pixels, flags)
+    ids = np.empty(m, dtype=np.int64)
+    for q in range(m):
+        ids[q] = st_ids[rows[q]]
+    return rows, flags, ids
+
+
 F_FORGOT = 128  # forgotten (by the store's own limits)
 
 
