@@ -507,3 +507,24 @@ def test_unseen_look_kernel_is_the_three_calls_it_fused(seed):
         kernels.classify_unseen(r, in_view, covered, True, s2, pix, 8, f)
         assert rows.tolist() == r.tolist() and flags.tolist() == f.tolist() and ids.tolist() == st_ids[r].tolist()
         assert s1.tolist() == s2.tolist()
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_seen_items_in_cones_is_seen_in_cones_without_duplicates(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(30):
+        n = int(rng.integers(0, 60))
+        status = rng.integers(0, 6, n + 3).astype(np.int8)
+        ids = rng.permutation(np.arange(1, n + 4)).astype(np.int64)
+        items = np.where(rng.random(n + 3) < 0.5, ids, rng.choice([70, 80, 90], n + 3)).astype(np.int64)
+        P = rng.normal(0.0, 1.0, (n + 3, 3)) + (0.0, 1.0, 0.0)
+        lut = rng.integers(0, 2, int(rng.integers(1, n + 8))).astype(np.int8)
+        cl, cs, has = float(np.cos(0.2)), float(np.cos(0.6)), bool(rng.random() < 0.8)
+        i0, it0, lk0, sc0 = kernels.seen_in_cones(status, ids, items, P, n, cl, cs, has)
+        want_lut = lut.copy()
+        back_want = [i for i in i0.tolist() if i < len(lut) and lut[i]]
+        want_lut[back_want] = 0
+        it, lk, sc, back = kernels.seen_items_in_cones(status, ids, items, P, n, cl, cs, has, lut)
+        assert it.tolist() == sorted(set(it0.tolist()))
+        assert lk.tolist() == sorted(set(it0[lk0].tolist())) and sc.tolist() == sorted(set(it0[sc0].tolist()))
+        assert back.tolist() == back_want and lut.tolist() == want_lut.tolist()

@@ -795,6 +795,24 @@ class IconicMemory:
             scene_cone is not None,
         )
 
+    def seen_items_in_cones(self, look_cone: float, scene_cone: float | None, outside_lut: np.ndarray):
+        """:meth:`seen_in_cones` as a layered memory reads it: ``(items, looked, in_scene, back)``,
+        the seen items, those within ``look_cone`` and those within ``scene_cone`` (each (m,)
+        int64, ascending, unique), and the seen ids marked in ``outside_lut`` (an id-indexed int8
+        array; storage order), whose marks it clears."""
+        cs = float(np.cos(scene_cone)) if scene_cone is not None else 0.0
+        return _k.seen_items_in_cones(
+            self._status,
+            self._ids,
+            self._item,
+            self._P_view,
+            self._n,
+            float(np.cos(look_cone)),
+            cs,
+            scene_cone is not None,
+            outside_lut,
+        )
+
     def is_seen(self, object_id) -> bool:
         """Was ``object_id`` in the last percept (whole or partial)? False when it is not remembered."""
         r = self._row_of(check_object_id(object_id))

@@ -432,6 +432,31 @@ def seen_in_cones(st_status, st_ids, st_items, st_P_view, n, cos_look, cos_scene
 
 
 @numba.njit(cache=True, nogil=True)
+def seen_items_in_cones(st_status, st_ids, st_items, st_P_view, n, cos_look, cos_scene, has_scene, outside_lut):
+    """What a layered memory needs of the last look, as ``seen_in_cones`` finds it, without
+    duplicates: the seen items, those within the look cone and those within the scene cone (each
+    ascending, unique), and the seen ids marked in ``outside_lut`` (storage order), whose marks are
+    cleared (seen: in the iconic layer again)."""
+    ids, items, looked, scene = seen_in_cones(st_status, st_ids, st_items, st_P_view, n, cos_look, cos_scene, has_scene)
+    m = len(ids)
+    nl = len(outside_lut)
+    c = 0
+    for q in range(m):
+        i = ids[q]
+        if i < nl and outside_lut[i] != 0:
+            c += 1
+    back = np.empty(c, dtype=np.int64)
+    c = 0
+    for q in range(m):
+        i = ids[q]
+        if i < nl and outside_lut[i] != 0:
+            back[c] = i
+            outside_lut[i] = 0
+            c += 1
+    return np.unique(items), np.unique(items[looked]), np.unique(items[scene]), back
+
+
+@numba.njit(cache=True, nogil=True)
 def leaving_iconic(ids, times, outside_sorted, t, max_age, capacity):
     """Rows that leave the iconic layer at ``t``: those in it (id not in ``outside_sorted``, an
     ascending array) seen more than ``max_age`` s ago (``max_age`` < 0: no limit), then beyond

@@ -212,12 +212,12 @@ class LayeredMemory:
         events = self.store.observe(percept, t, eye2world, view)
         self._last = t
         st = self.store
-        ids_seen, items_seen, looked, in_scene = st.seen_in_cones(self.rules.look_cone, self.rules.scene_cone)
-        seen_list = ids_seen.tolist()
-        if self._outside:  # seen: in the iconic layer again
-            self._outside.difference_update(seen_list)
-            _k.mark_ids(self._out_lut, ids_seen, 0)
-        seen_items = set(items_seen.tolist())
+        items_u, looked_u, scene_u, back = st.seen_items_in_cones(
+            self.rules.look_cone, self.rules.scene_cone, self._out_lut
+        )
+        if len(back):  # seen: in the iconic layer again (their marks are cleared)
+            self._outside.difference_update(back.tolist())
+        seen_items = set(items_u.tolist())
         for layer in (self.stm, self.ltm):
             if len(layer) <= len(seen_items):
                 for item, entry in layer.items():
@@ -228,14 +228,14 @@ class LayeredMemory:
                     found = layer.get(item)
                     if found is not None:
                         found.refreshed = t
-        reasons: dict[int, set[str]] = {i: {"looked_at"} for i in items_seen[looked].tolist()}
-        scene = set(items_seen[in_scene].tolist())
+        reasons: dict[int, set[str]] = {i: {"looked_at"} for i in looked_u.tolist()}
+        scene = set(scene_u.tolist())
         if self.rules.promote_moving:
             for oid in st.moved_ids.tolist():  # the look's moved events (built or not)
                 reasons.setdefault(st.item_of(oid), set()).add("moving")
         task: set[int] = set()
         if self._task:  # task objects seen while LTM does not hold them: into LTM now
-            task = {it for it in map(st.item_of, self._task.intersection(seen_list)) if it not in self.ltm}
+            task = {it for it in map(st.item_of, filter(st.is_seen, self._task)) if it not in self.ltm}
         mine: list[tuple] = []
         stm_d, ltm_d = self.stm, self.ltm
         # seen again in the scene only, held by LTM and not STM: _promote's refresh (the common case;
