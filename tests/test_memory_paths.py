@@ -528,3 +528,40 @@ def test_seen_items_in_cones_is_seen_in_cones_without_duplicates(seed):
         assert it.tolist() == sorted(set(it0.tolist()))
         assert lk.tolist() == sorted(set(it0[lk0].tolist())) and sc.tolist() == sorted(set(it0[sc0].tolist()))
         assert back.tolist() == back_want and lut.tolist() == want_lut.tolist()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compact_rows_lut_is_compact_rows_and_the_lookup_update(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(30):
+        n = int(rng.integers(1, 40))
+        cap = n + 4
+
+        def store():
+            r = np.random.default_rng(seed * 1000 + n)
+            return [
+                r.permutation(np.arange(1, cap + 1)).astype(np.int64),
+                *(r.normal(size=(cap, 3)) for _ in range(4)),
+                r.normal(size=cap),
+                r.normal(size=cap),
+                r.integers(0, 50, cap).astype(np.int64),
+                r.integers(0, 6, cap).astype(np.int8),
+                r.normal(size=(cap, 3, 3)),
+                r.normal(size=(cap, 3, 3)),
+                r.integers(1, 99, cap).astype(np.int64),
+                r.random(cap) < 0.5,
+            ]
+
+        a, b = store(), store()
+        lut_a = np.full(cap + 10, -1, dtype=np.int64)
+        lut_a[a[0][:n]] = np.arange(n)
+        lut_b = lut_a.copy()
+        rows = rng.choice(np.arange(n), size=int(rng.integers(1, n + 1)), replace=False).astype(np.int64)
+        removed = b[0][rows].tolist()
+        m_b = kernels.compact_rows(rows, n, *b)
+        lut_b[removed] = -1
+        lut_b[b[0][int(rows.min()) : m_b]] = np.arange(int(rows.min()), m_b)
+        m_a = kernels.compact_rows_lut(rows, n, lut_a, *a)
+        assert m_a == m_b and lut_a.tolist() == lut_b.tolist()
+        for x, y in zip(a, b):
+            assert x[:m_a].tobytes() == y[:m_b].tobytes()

@@ -285,13 +285,13 @@ class IconicMemory:
         if len(rows) == 0:
             return
         rows = np.asarray(rows, dtype=np.int64)
-        n = self._n
-        removed = self._ids[rows].tolist()
         if self._sensed:  # a forgotten belief leaves no heard/touched mark behind
             clear_sensed(self._sensed, self._ids[rows])
-        m = _k.compact_rows(
+        # the rows before the first removed one keep their places: only the rest move (and their lookup)
+        self._n = _k.compact_rows_lut(
             rows,
-            n,
+            self._n,
+            self._lut,
             self._ids,
             self._P_anchor,
             self._P_view,
@@ -306,11 +306,6 @@ class IconicMemory:
             self._item,
             self._ref_cut,
         )
-        self._n = m
-        # the rows before the first removed one keep their places: only the rest move
-        r0 = int(rows.min())
-        self._lut[removed] = -1
-        self._lut[self._ids[r0:m]] = np.arange(r0, m)
 
     def __len__(self) -> int:
         return self._n
@@ -555,7 +550,10 @@ class IconicMemory:
                 item = oid
             else:
                 owner, item = b
-                item = _OWN if (self.agent is not None and owner == self.agent) else check_object_id(item)
+                if self.agent is not None and owner == self.agent:
+                    item = _OWN
+                elif type(item) is not int or item < 1:  # an id as the lookup gave it: checked
+                    item = check_object_id(item)
                 self._seg_lut[oid] = 1
                 if item != _OWN:  # the id standing for a body: its events are a body's too
                     if item >= len(self._seg_lut):

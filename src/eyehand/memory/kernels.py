@@ -748,6 +748,25 @@ def compact_rows(rows, n, ids, P_anchor, P_view, P_ref, U_anchor, time, dist, pi
 
 
 @numba.njit(cache=True, nogil=True)
+def compact_rows_lut(
+    rows, n, lut, ids, P_anchor, P_view, P_ref, U_anchor, time, dist, pix, status, S_ref, S_est, item, ref_cut
+):
+    """``compact_rows`` (``rows`` not empty) and the id -> row lookup kept: the removed ids -1, the
+    rows from the first removed one on at their new places. Returns the new count."""
+    r0 = rows[0]
+    for r in rows:
+        lut[ids[r]] = -1
+        if r < r0:
+            r0 = r
+    m = compact_rows(
+        rows, n, ids, P_anchor, P_view, P_ref, U_anchor, time, dist, pix, status, S_ref, S_est, item, ref_cut
+    )
+    for r in range(r0, m):
+        lut[ids[r]] = r
+    return m
+
+
+@numba.njit(cache=True, nogil=True)
 def rigid_ok(T, tol):
     """The test of ``validate.check_rigid_transform`` on a float64 (4, 4) array, the same
     arithmetic: finite, last row (0, 0, 0, 1), rows of the rotation orthonormal within ``tol``,
