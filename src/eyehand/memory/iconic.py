@@ -10,6 +10,7 @@ away from what was stored). ``Observation`` objects are built on demand as the A
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import replace
 from operator import itemgetter
@@ -114,7 +115,7 @@ def check_time(name: str, value) -> float:
         t = float(value)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be a finite number of seconds, got {value!r}") from exc
-    if not np.isfinite(t):
+    if not math.isfinite(t):  # t is a float: math's test, without a ufunc call
         raise ValueError(f"{name} must be a finite number of seconds, got {value!r}")
     return t
 
