@@ -10,6 +10,7 @@ away from what was stored). ``Observation`` objects are built on demand as the A
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import replace
 from operator import itemgetter
@@ -19,7 +20,6 @@ import numpy as np
 
 from ..transforms import (
     apply,
-    cartesian_from_spherical,
     invert,
     spherical_from_cartesian,
 )
@@ -46,7 +46,7 @@ from .base import (
     is_vision_percept,
     unpack_percept,
 )
-from .events import KIND_ORDER, EventKind, EventLog, LazyEvents, MemoryEvent
+from .events import KIND_ORDER, EventKind, EventLog, LazyEvents, MemoryEvent, make_event
 from .uncertainty import PositionUncertainty, covariance_along, sample_along
 
 _FRAMES = ("view", "world", "shoulder", "anchor")
@@ -115,7 +115,7 @@ def check_time(name: str, value) -> float:
         t = float(value)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be a finite number of seconds, got {value!r}") from exc
-    if not np.isfinite(t):
+    if not math.isfinite(t):  # t is a float: math's test, without a ufunc call
         raise ValueError(f"{name} must be a finite number of seconds, got {value!r}")
     return t
 
@@ -148,7 +148,9 @@ def observation_arrays(observations) -> tuple:
         sig: Any = getattr(tab, "sigma", None)
         if cut is None or sig is None:
             cut, sig = np.zeros(k, dtype=np.int64), np.zeros((k, 3))
-        return tab.ids, tab.sph, np.full(k, tab.time), tab.pixels, cut, sig
+        times = np.empty(k)
+        times.fill(tab.time)
+        return tab.ids, tab.sph, times, tab.pixels, cut, sig
     ids = np.fromiter((o.object_id for o in observations), dtype=np.int64, count=k)
     sph = np.array([(o.distance, o.azimuth, o.elevation) for o in observations], dtype=np.float64)
     times = np.fromiter((o.time for o in observations), dtype=np.float64, count=k)
@@ -221,7 +223,11 @@ class IconicMemory:
         self._item_lut = np.zeros(64, dtype=np.int64)  # id -> item id; 0 unresolved, _OWN own body
         self._seg_lut = np.zeros(64, dtype=np.int8)  # id -> 1 for a body segment (once resolved)
         self._moved: np.ndarray = _NO_I  # ids of the last look's moved events, ascending
-        self.layer_of: Callable[[int], str] = lambda oid: "iconic"  # a layered memory names its layers
+        self.layer_of: Callable[[int], str] = _iconic_layer  # a layered memory names its layers
+        # ids -> {id: layer} for the ids whose layer_of is not "iconic" (one call per look instead of
+        # one layer_of call per event); used only while layer_of is the function it was given with
+        self._layer_exc: Callable[[list[int]], dict[int, str]] = _no_exceptions
+        self._layer_exc_for: Callable[[int], str] = _iconic_layer
         if events is not None and sink is not None:
             raise ValueError("give either events (an EventLog) or sink, not both")
         if events is not None and not isinstance(events, EventLog):
@@ -242,6 +248,8 @@ class IconicMemory:
         self._last_look: float | None = None
         self._unc_of: PositionUncertainty | None = None
         self._unc = np.zeros(6)
+        self._cam_of = None  # the camera _cam holds (a vision Camera: frozen)
+        self._cam = np.zeros(10)
         self._n = 0
         self._lut = np.full(64, -1, dtype=np.int64)  # id -> row (-1: not held)
         self._alloc(16)
@@ -278,13 +286,13 @@ class IconicMemory:
         if len(rows) == 0:
             return
         rows = np.asarray(rows, dtype=np.int64)
-        n = self._n
-        removed = self._ids[rows].tolist()
         if self._sensed:  # a forgotten belief leaves no heard/touched mark behind
             clear_sensed(self._sensed, self._ids[rows])
-        m = _k.compact_rows(
+        # the rows before the first removed one keep their places: only the rest move (and their lookup)
+        self._n = _k.compact_rows_lut(
             rows,
-            n,
+            self._n,
+            self._lut,
             self._ids,
             self._P_anchor,
             self._P_view,
@@ -299,11 +307,6 @@ class IconicMemory:
             self._item,
             self._ref_cut,
         )
-        self._n = m
-        # the rows before the first removed one keep their places: only the rest move
-        r0 = int(rows.min())
-        self._lut[removed] = -1
-        self._lut[self._ids[r0:m]] = np.arange(r0, m)
 
     def __len__(self) -> int:
         return self._n
@@ -436,7 +439,6 @@ class IconicMemory:
         if not pending:
             self._moved = _NO_I
             return []
-        lay = self.layer_of
         agent = self.agent
         if all(type(p) is _Flags for p in pending):
             mute = not self.events.segments_wanted()
@@ -447,28 +449,24 @@ class IconicMemory:
                 return []
             K = _KIND_OF_ORDER
             rows = np.nonzero(keep)[0] if mute else None
-            kl, il, dl = (kinds, ids, disp) if rows is None else (kinds[rows], ids[rows], disp[rows])
+            il_all = ids.tolist()
+            lay = self._layers_now(il_all)  # the layers as at this look, for the later events too
+            if rows is None or len(rows) == m:
+                kl, il, dl = kinds.tolist(), il_all, disp.tolist()
+            else:
+                kl, il, dl = kinds[rows].tolist(), ids[rows].tolist(), disp[rows].tolist()
             sent = [
-                MemoryEvent(
-                    t,
-                    K[k],
-                    oid,
-                    agent,
-                    "iconic" if k == _O_FORGOT else lay(oid),
-                    d if k == _O_MOVED else None,
+                make_event(
+                    t, K[k], oid, agent, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None, None
                 )
-                for k, oid, d in zip(kl.tolist(), il.tolist(), dl.tolist())
+                for k, oid, d in zip(kl, il, dl)
             ]
             self.events.emit_all(sent)
             if rows is None or len(rows) == m:
                 return sent
-            # the rest now (their layers as at this look), the events only when read
-            later = [
-                (k, oid, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None)
-                for k, oid, d, kept in zip(kinds.tolist(), ids.tolist(), disp.tolist(), keep.tolist())
-                if not kept
-            ]
-            return LazyEvents(m, lambda: _merge_events(t, agent, keep.tolist(), sent, later))
+            # the rest made only when read
+            return LazyEvents(m, lambda: _merge_events(t, agent, kinds, il_all, disp, keep, sent, lay))
+        lay = self.layer_of
         flat: list = []  # a subclass's ready events among them: sort everything as tuples
         for p in pending:
             if type(p) is _Flags:
@@ -483,6 +481,26 @@ class IconicMemory:
         self._moved = np.array([e.object_id for e in out if e.kind is _MOVED], dtype=np.int64)
         self.events.emit_all(out)
         return out
+
+    def set_layer_source(
+        self, layer_of: Callable[[int], str], exceptions: Callable[[list[int]], dict[int, str]]
+    ) -> None:
+        """Name the layers of the events: ``layer_of(id)`` the first layer holding an id, and
+        ``exceptions(ids)`` the same answer for many ids at once, as ``{id: layer}`` for those not
+        in ``"iconic"`` (a layered memory gives both; they must agree)."""
+        self.layer_of = layer_of
+        self._layer_exc, self._layer_exc_for = exceptions, layer_of
+
+    def _layers_now(self, ids: list[int]) -> Callable[[int], str]:
+        """id -> its layer now, for the ids of a look's events (a snapshot: later changes are not seen)."""
+        lay = self.layer_of
+        if lay is not self._layer_exc_for:  # set by hand: ask it now, per id
+            snap = {oid: lay(oid) for oid in ids}
+            return snap.__getitem__
+        exc = self._layer_exc(ids)
+        if not exc:
+            return _iconic_layer
+        return lambda oid: exc.get(oid, "iconic")
 
     def _event(self, t, kind, oid, **kw) -> MemoryEvent:
         if "layer" not in kw:
@@ -510,7 +528,15 @@ class IconicMemory:
     def _items_of(self, ids: np.ndarray) -> np.ndarray:
         """Item ids of the ids (itself for an object, the body's id for a segment, _OWN for the
         agent's own body); the lookup is asked once per id."""
-        top = int(ids.max())
+        items = self._item_lut[ids] if int(ids.max()) < len(self._item_lut) else None
+        if items is None or not items.all():
+            top, unknown = _k.unknown_items(ids, self._item_lut)
+            self._resolve_items(int(top), unknown)
+            items = self._item_lut[ids]
+        return items
+
+    def _resolve_items(self, top: int, unknown: np.ndarray) -> None:
+        """Grow the lookups to hold ``top`` and ask ``bodies`` about the ``unknown`` ids (in order)."""
         if top >= len(self._item_lut):
             size = max(2 * len(self._item_lut), top + 1)
             lut = np.zeros(size, dtype=np.int64)
@@ -519,26 +545,24 @@ class IconicMemory:
             seg = np.zeros(max(size, len(self._seg_lut)), dtype=np.int8)
             seg[: len(self._seg_lut)] = self._seg_lut
             self._seg_lut = seg
-        items = self._item_lut[ids]
-        unknown = items == 0
-        if unknown.any():
-            for oid in ids[unknown].tolist():
-                b = None if self._bodies is None else self._bodies(oid)
-                if b is None:
-                    item = oid
-                else:
-                    owner, item = b
-                    item = _OWN if (self.agent is not None and owner == self.agent) else check_object_id(item)
-                    self._seg_lut[oid] = 1
-                    if item != _OWN:  # the id standing for a body: its events are a body's too
-                        if item >= len(self._seg_lut):
-                            seg = np.zeros(max(2 * len(self._seg_lut), item + 1), dtype=np.int8)
-                            seg[: len(self._seg_lut)] = self._seg_lut
-                            self._seg_lut = seg
-                        self._seg_lut[item] = 1
-                self._item_lut[oid] = item
-            items = self._item_lut[ids]
-        return items
+        for oid in unknown.tolist():
+            b = None if self._bodies is None else self._bodies(oid)
+            if b is None:
+                item = oid
+            else:
+                owner, item = b
+                if self.agent is not None and owner == self.agent:
+                    item = _OWN
+                elif type(item) is not int or item < 1:  # an id as the lookup gave it: checked
+                    item = check_object_id(item)
+                self._seg_lut[oid] = 1
+                if item != _OWN:  # the id standing for a body: its events are a body's too
+                    if item >= len(self._seg_lut):
+                        seg = np.zeros(max(2 * len(self._seg_lut), item + 1), dtype=np.int8)
+                        seg[: len(self._seg_lut)] = self._seg_lut
+                        self._seg_lut = seg
+                    self._seg_lut[item] = 1
+            self._item_lut[oid] = item
 
     def item_of(self, object_id: int) -> int:
         """The memory item ``object_id`` belongs to: itself, or the id standing for its body."""
@@ -563,6 +587,20 @@ class IconicMemory:
         n = len(seg)
         return [e for e in events if not (e.object_id < n and seg[e.object_id])]
 
+    def muted(self, ids: list[int]) -> list[bool] | None:
+        """For the ids of events to send: which ones :meth:`observed` would leave out (body
+        segments while :attr:`events` wants none), or None when it would leave out none."""
+        if not ids or self.events.segments_wanted():
+            return None
+        seg = self._seg_lut
+        n = len(seg)
+        return [bool(oid < n and seg[oid]) for oid in ids]
+
+    def forget_held(self, object_ids: list[int]) -> None:
+        """Drop remembered objects at once (no event), by ids this memory holds (unchecked: a
+        caller that read them from :attr:`ids` at this look; see :meth:`forget_ids`)."""
+        self._remove_rows(self._lut[object_ids])
+
     def is_body(self, object_id: int) -> bool:
         """Is ``object_id`` a segment of a body (another agent's; the own body is never held)?"""
         return self.item_of(object_id) != int(object_id)
@@ -574,25 +612,24 @@ class IconicMemory:
             return np.zeros(0, dtype=np.int64)
         ids, sph, times, pix, cut, sig = observation_arrays(observations)
         ids = np.ascontiguousarray(ids, dtype=np.int64)
-        items = self._items_of(ids)
-        top = int(ids.max())
+        top, unknown = _k.unknown_items(ids, self._item_lut)  # one pass: the largest id, the new ones
+        top = int(top)
+        if len(unknown) or top >= len(self._item_lut):
+            self._resolve_items(top, unknown)
         if top >= len(self._lut):
             lut = np.full(max(2 * len(self._lut), top + 1), -1, dtype=np.int64)
             lut[: len(self._lut)] = self._lut
             self._lut = lut
         if self._n + k > len(self._ids):
             self._alloc(max(2 * len(self._ids), self._n + k))
-        sph = np.ascontiguousarray(sph, dtype=np.float64)
-        P_view = cartesian_from_spherical(sph)
         rows = np.empty(k, dtype=np.int64)
         flags = np.empty(k, dtype=np.int64)
         disp = np.empty(k, dtype=np.float64)
         n0 = self._n
         self._n = _k.integrate(
             ids,
-            items,
-            P_view,
-            np.ascontiguousarray(sph[:, 0]),
+            self._item_lut,
+            np.ascontiguousarray(sph, dtype=np.float64),
             np.ascontiguousarray(times, dtype=np.float64),
             np.ascontiguousarray(pix, dtype=np.int64),
             np.ascontiguousarray(cut, dtype=np.int64),
@@ -629,18 +666,29 @@ class IconicMemory:
         n = self._n
         if n == len(seen_rows):
             return
+        if view is not None and is_vision_percept(view):  # the percept's place queries: all in one kernel call
+            percept: Any = view
+            rows, flags, ids = _k.unseen_look(
+                n,
+                seen_rows,
+                self._P_view,
+                percept.ids,
+                percept.depth,
+                self._camera_params(percept.camera),
+                _COVER_MARGIN,
+                self._status,
+                self._pix,
+                self._ids,
+                MIN_ABSENT_PIXELS,
+            )
+            if len(rows):
+                events.append(_Flags(1, flags, ids))
+            return
         r = _k.unseen_rows(n, seen_rows)
         if len(r) == 0:
             return
         if view is None:
             in_view = covered = np.zeros(len(r), dtype=bool)
-        elif is_vision_percept(view):  # its places_in_view / places_covered, in one kernel call
-            percept: Any = view
-            c = percept.camera
-            cam = (c.cx, c.cy, c.fx, c.fy, float(c.width), float(c.height), c.near, c.far, c.tan_half_h, c.tan_half_v)
-            in_view = np.empty(len(r), dtype=bool)
-            covered = np.empty(len(r), dtype=bool)
-            _k.query_image(r, self._P_view, percept.ids, percept.depth, cam, _COVER_MARGIN, in_view, covered)
         else:
             P = self._P_view[r]
             in_view = _batched(view, "places_in_view", "place_in_view", P)
@@ -650,6 +698,16 @@ class IconicMemory:
         flags = np.empty(len(r), dtype=np.int64)
         _k.classify_unseen(r, in_view, covered, view is not None, self._status, self._pix, MIN_ABSENT_PIXELS, flags)
         events.append(_Flags(1, flags, self._ids[r]))
+
+    def _camera_params(self, c) -> np.ndarray:
+        """A vision camera as ``kernels.query_image`` reads it (kept for the last camera: it is frozen)."""
+        if c is not self._cam_of:
+            self._cam = np.array(
+                [c.cx, c.cy, c.fx, c.fy, float(c.width), float(c.height), c.near, c.far, c.tan_half_h, c.tan_half_v],
+                dtype=np.float64,
+            )
+            self._cam_of = c
+        return self._cam
 
     def _forget_by_limits(self, t: float, events: list) -> None:
         n = self._n
@@ -734,6 +792,24 @@ class IconicMemory:
             float(np.cos(look_cone)),
             cs,
             scene_cone is not None,
+        )
+
+    def seen_items_in_cones(self, look_cone: float, scene_cone: float | None, outside_lut: np.ndarray):
+        """:meth:`seen_in_cones` as a layered memory reads it: ``(items, looked, in_scene, back)``,
+        the seen items, those within ``look_cone`` and those within ``scene_cone`` (each (m,)
+        int64, ascending, unique), and the seen ids marked in ``outside_lut`` (an id-indexed int8
+        array; storage order), whose marks it clears."""
+        cs = float(np.cos(scene_cone)) if scene_cone is not None else 0.0
+        return _k.seen_items_in_cones(
+            self._status,
+            self._ids,
+            self._item,
+            self._P_view,
+            self._n,
+            float(np.cos(look_cone)),
+            cs,
+            scene_cone is not None,
+            outside_lut,
         )
 
     def is_seen(self, object_id) -> bool:
@@ -1138,18 +1214,30 @@ def _expand(p: _Flags) -> list:
     return out
 
 
-def _merge_events(t: float, agent, keep: list, sent: list, later: list) -> list[MemoryEvent]:
-    """The look's events in order: the ``sent`` ones where ``keep``, the ``later`` ones (``(kind
-    order, id, layer, displacement)``) made now elsewhere."""
-    it_sent, it_later = iter(sent), iter(later)
+def _merge_events(t: float, agent, kinds, ids: list, disp, keep, sent: list, lay) -> list[MemoryEvent]:
+    """The look's events in order: the ``sent`` ones where ``keep``, the others made now from the
+    look's flag arrays (``lay``: id -> its layer at the look)."""
+    it_sent = iter(sent)
+    K = _KIND_OF_ORDER
     out = []
-    for kept in keep:
+    for k, oid, d, kept in zip(kinds.tolist(), ids, disp.tolist(), keep.tolist()):
         if kept:
             out.append(next(it_sent))
         else:
-            k, oid, layer, d = next(it_later)
-            out.append(MemoryEvent(t, _KIND_OF_ORDER[k], oid, agent, layer, d))
+            out.append(
+                make_event(
+                    t, K[k], oid, agent, "iconic" if k == _O_FORGOT else lay(oid), d if k == _O_MOVED else None, None
+                )
+            )
     return out
+
+
+def _iconic_layer(object_id: int) -> str:
+    return "iconic"
+
+
+def _no_exceptions(ids: list[int]) -> dict[int, str]:
+    return {}
 
 
 def clear_sensed(sensed: dict, ids) -> None:

@@ -118,9 +118,8 @@ def _refine(M, P, S, z, var, ratio, extra, P_out, S_out, one, Sv):
 @numba.njit(cache=True, nogil=True)
 def integrate(
     ids,
-    items,
-    P_view_new,
-    dist_new,
+    item_lut,
+    sph,
     times,
     pix,
     cut,
@@ -152,8 +151,10 @@ def integrate(
 ):
     """Store one look's observations (k of them) in the rows; the store has room for n + k rows.
 
-    ``unc`` = (sigma0_depth, k_depth, exponent, lateral_ratio, reference_distance,
-    scale_with_distance). Observations of the own body (``items == OWN``) are skipped
+    ``sph`` (k, 3): the observations' (distance, azimuth, elevation), made into view-frame points
+    as ``transforms.cartesian_from_spherical`` makes them; ``item_lut``: id -> item id (every id
+    resolved). ``unc`` = (sigma0_depth, k_depth, exponent, lateral_ratio, reference_distance,
+    scale_with_distance). Observations of the own body (item ``OWN``) are skipped
     (``rows_out`` -1). Fills ``rows_out`` (k,), ``flags_out`` (k,) (F_* bits) and ``disp_out``
     (k,) (the displacement of a moved one). Returns the new row count.
 
@@ -162,6 +163,9 @@ def integrate(
     another order (``_mm3t``).
     """
     k = len(ids)
+    items = np.empty(k, dtype=np.int64)
+    for j in range(k):
+        items[j] = item_lut[ids[j]]
     M = V2A[:3, :3]
     sigma0, k_depth, expo, lat_ratio, ref_d, scale_on = unc[0], unc[1], unc[2], unc[3], unc[4], unc[5]
     k_eff = 0
@@ -184,9 +188,12 @@ def integrate(
         if items[j] == OWN:
             continue
         oid = ids[j]
-        p0, p1, p2 = P_view_new[j, 0], P_view_new[j, 1], P_view_new[j, 2]
+        dj, chi, psi = sph[j, 0], sph[j, 1], sph[j, 2]
+        c_psi = math.cos(psi)  # cartesian_from_spherical, the same operations
+        p0 = dj * c_psi * math.sin(chi)
+        p1 = dj * c_psi * math.cos(chi)
+        p2 = dj * math.sin(psi)
         _apply_row(V2A, p0, p1, p2, Z, j, one)
-        dj = dist_new[j]
         u0, u1, u2 = p0 / dj, p1 / dj, p2 / dj
         for a in range(3):
             U[j, a] = _mm3t(u0, u1, u2, M, a, one)
@@ -322,10 +329,31 @@ def integrate(
         st_S_est[r, :, :] = S_new[j]
         st_U_anchor[r, :] = U[j]
         st_time[r] = times[j]
-        st_dist[r] = dist_new[j]
+        st_dist[r] = sph[j, 0]
         st_pix[r] = pix[j]
         st_status[r] = PART if c_j != 0 else SEEN
     return n
+
+
+@numba.njit(cache=True, nogil=True)
+def unknown_items(ids, item_lut):
+    """``(top, unknown)``: the largest id, and the ids (in order) with no item in ``item_lut`` yet
+    (0 there, or beyond its end)."""
+    n = len(item_lut)
+    top = 0
+    m = 0
+    for i in ids:
+        if i > top:
+            top = i
+        if i >= n or item_lut[i] == 0:
+            m += 1
+    out = np.empty(m, dtype=np.int64)
+    m = 0
+    for i in ids:
+        if i >= n or item_lut[i] == 0:
+            out[m] = i
+            m += 1
+    return top, out
 
 
 @numba.njit(cache=True, nogil=True)
@@ -404,6 +432,31 @@ def seen_in_cones(st_status, st_ids, st_items, st_P_view, n, cos_look, cos_scene
 
 
 @numba.njit(cache=True, nogil=True)
+def seen_items_in_cones(st_status, st_ids, st_items, st_P_view, n, cos_look, cos_scene, has_scene, outside_lut):
+    """What a layered memory needs of the last look, as ``seen_in_cones`` finds it, without
+    duplicates: the seen items, those within the look cone and those within the scene cone (each
+    ascending, unique), and the seen ids marked in ``outside_lut`` (storage order), whose marks are
+    cleared (seen: in the iconic layer again)."""
+    ids, items, looked, scene = seen_in_cones(st_status, st_ids, st_items, st_P_view, n, cos_look, cos_scene, has_scene)
+    m = len(ids)
+    nl = len(outside_lut)
+    c = 0
+    for q in range(m):
+        i = ids[q]
+        if i < nl and outside_lut[i] != 0:
+            c += 1
+    back = np.empty(c, dtype=np.int64)
+    c = 0
+    for q in range(m):
+        i = ids[q]
+        if i < nl and outside_lut[i] != 0:
+            back[c] = i
+            outside_lut[i] = 0
+            c += 1
+    return np.unique(items), np.unique(items[looked]), np.unique(items[scene]), back
+
+
+@numba.njit(cache=True, nogil=True)
 def leaving_iconic(ids, times, outside_sorted, t, max_age, capacity):
     """Rows that leave the iconic layer at ``t``: those in it (id not in ``outside_sorted``, an
     ascending array) seen more than ``max_age`` s ago (``max_age`` < 0: no limit), then beyond
@@ -451,6 +504,92 @@ def leaving_iconic(ids, times, outside_sorted, t, max_age, capacity):
             out[c] = r
             c += 1
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def leaving_iconic_lut(ids, times, outside_lut, t, max_age, capacity):
+    """``leaving_iconic`` with the ids outside the iconic layer given as an id-indexed mark array
+    (``outside_lut[id]`` nonzero; ids beyond its end are inside)."""
+    n = len(ids)
+    inside = np.ones(n, dtype=np.bool_)
+    nl = len(outside_lut)
+    for r in range(n):
+        i = ids[r]
+        if i < nl and outside_lut[i] != 0:
+            inside[r] = False
+    keep = inside.copy()
+    if max_age >= 0.0:
+        for r in range(n):
+            if not ((t - times[r]) <= max_age):
+                keep[r] = False
+    if capacity >= 0:
+        m = 0
+        for r in range(n):
+            if keep[r]:
+                m += 1
+        if m > capacity:
+            alive = np.empty(m, dtype=np.int64)
+            m = 0
+            for r in range(n):
+                if keep[r]:
+                    alive[m] = r
+                    m += 1
+            # np.lexsort((ids, -times)): most recent first, then the smaller id
+            o1 = np.argsort(ids[alive], kind="mergesort")
+            a1 = alive[o1]
+            o2 = np.argsort(-times[a1], kind="mergesort")
+            order = a1[o2]
+            for q in range(capacity, m):
+                keep[order[q]] = False
+    c = 0
+    for r in range(n):
+        if inside[r] and not keep[r]:
+            c += 1
+    out = np.empty(c, dtype=np.int64)
+    c = 0
+    for r in range(n):
+        if inside[r] and not keep[r]:
+            out[c] = r
+            c += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def losing_rows(ids, items, outside_lut, left_rows, dropped_sorted):
+    """The rows (ascending) outside the iconic layer (``outside_lut[id]`` nonzero) that are in
+    ``left_rows`` or whose item is in ``dropped_sorted`` (ascending): the candidates to forget."""
+    n = len(ids)
+    mark = np.zeros(n, dtype=np.bool_)
+    for r in left_rows:
+        mark[r] = True
+    nl, nd = len(outside_lut), len(dropped_sorted)
+    c = 0
+    for r in range(n):
+        i = ids[r]
+        if not (i < nl and outside_lut[i] != 0):
+            mark[r] = False
+            continue
+        if not mark[r] and nd:
+            q = np.searchsorted(dropped_sorted, items[r])
+            mark[r] = q < nd and dropped_sorted[q] == items[r]
+        if mark[r]:
+            c += 1
+    out = np.empty(c, dtype=np.int64)
+    c = 0
+    for r in range(n):
+        if mark[r]:
+            out[c] = r
+            c += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def mark_ids(lut, ids, value):
+    """lut[id] = value for the ids (those beyond its end skipped)."""
+    n = len(lut)
+    for i in ids:
+        if i < n:
+            lut[i] = value
 
 
 @numba.njit(cache=True, nogil=True)
@@ -505,6 +644,23 @@ def query_image(rows, P_view, id_img, depth_img, cam, margin, in_view_out, cover
             i = min(int(math.floor(cx + fx * x / y)), width - 1)
             j = min(int(math.floor(cy - fy * z / y)), height - 1)
             covered_out[q] = id_img[j, i] != 0 and depth_img[j, i] < y - margin
+
+
+@numba.njit(cache=True, nogil=True)
+def unseen_look(n, seen_rows, P_view, id_img, depth_img, cam, margin, st_status, st_pix, st_ids, min_absent_pixels):
+    """``unseen_rows``, ``query_image`` on a vision percept's images and ``classify_unseen`` in one
+    call: returns the unseen rows (ascending), their F_* flags and their ids."""
+    rows = unseen_rows(n, seen_rows)
+    m = len(rows)
+    in_view = np.empty(m, dtype=np.bool_)
+    covered = np.empty(m, dtype=np.bool_)
+    query_image(rows, P_view, id_img, depth_img, cam, margin, in_view, covered)
+    flags = np.empty(m, dtype=np.int64)
+    classify_unseen(rows, in_view, covered, True, st_status, st_pix, min_absent_pixels, flags)
+    ids = np.empty(m, dtype=np.int64)
+    for q in range(m):
+        ids[q] = st_ids[rows[q]]
+    return rows, flags, ids
 
 
 F_FORGOT = 128  # forgotten (by the store's own limits)
@@ -588,6 +744,25 @@ def compact_rows(rows, n, ids, P_anchor, P_view, P_ref, U_anchor, time, dist, pi
                     S_ref[m, a, b] = S_ref[r, a, b]
                     S_est[m, a, b] = S_est[r, a, b]
         m += 1
+    return m
+
+
+@numba.njit(cache=True, nogil=True)
+def compact_rows_lut(
+    rows, n, lut, ids, P_anchor, P_view, P_ref, U_anchor, time, dist, pix, status, S_ref, S_est, item, ref_cut
+):
+    """``compact_rows`` (``rows`` not empty) and the id -> row lookup kept: the removed ids -1, the
+    rows from the first removed one on at their new places. Returns the new count."""
+    r0 = rows[0]
+    for r in rows:
+        lut[ids[r]] = -1
+        if r < r0:
+            r0 = r
+    m = compact_rows(
+        rows, n, ids, P_anchor, P_view, P_ref, U_anchor, time, dist, pix, status, S_ref, S_est, item, ref_cut
+    )
+    for r in range(r0, m):
+        lut[ids[r]] = r
     return m
 
 
