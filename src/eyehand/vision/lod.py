@@ -313,7 +313,36 @@ def _build_geometry(scene, version: int) -> dict:
         )
     )
     F = np.ascontiguousarray(np.concatenate([FF, BF, MF]), dtype=np.int32)
+    planes = face_planes(V, F)
     most = max(int(pk["v_count"].max()) if nobj else 0, int(mid[:, 1].max()) if nobj else 0, 8)
-    for a in (V, F, slots, spheres):
+    for a in (V, F, slots, spheres, planes):
         a.setflags(write=False)
-    return {"V": V, "F": F, "slots": slots, "spheres": spheres, "max_object_vertices": most, "version": version}
+    return {
+        "V": V,
+        "F": F,
+        "slots": slots,
+        "spheres": spheres,
+        "planes": planes,
+        "max_object_vertices": most,
+        "version": version,
+    }
+
+
+def face_planes(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(Nf, 4) each face's unit normal and offset ``n . a`` in the object frame, for occlusion
+    culling's plane-distance check (:data:`eyehand.vision.raster.OCCLUSION_MARGIN`). A
+    degenerate or needle face (sine of its largest angle under 1e-6) gets a zero row, which never
+    passes the check."""
+    out = np.zeros((len(F), 4))
+    if len(F):
+        a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+        n = np.cross(b - a, c - a)
+        L = np.linalg.norm(n, axis=1)
+        e = np.stack([np.linalg.norm(b - a, axis=1), np.linalg.norm(c - b, axis=1), np.linalg.norm(a - c, axis=1)], 1)
+        e.sort(axis=1)
+        ok = L > 1e-6 * e[:, 2] * e[:, 1]  # |n| = 2 area = l1 l2 sin(angle between the two longest edges)
+        n[ok] /= L[ok, None]
+        n[~ok] = 0.0
+        out[:, :3] = n
+        out[:, 3] = np.einsum("ij,ij->i", n, a)
+    return np.ascontiguousarray(out)

@@ -47,6 +47,34 @@ AGREEMENT_MIN_PIXELS = 6
 SPAN_MIN_WIDTH = 8
 """Triangles whose pixel box is at least this wide are traversed by covered spans per row."""
 GUARD = 8.0  # guard band, in half-image widths beyond the image centre
+FLUSH_TRIANGLES = 256
+"""Occlusion culling: the queue is rasterised (in order) whenever this many triangles wait, so
+the later objects are tested against the image drawn so far."""
+OCCLUSION_MARGIN = 1e-5
+"""Occlusion culling's relative depth margin (float32 rounding is 6e-8). The rule, exact: the
+objects are drawn in slot order as without culling, and an object is skipped only when none of
+its fragments can be the final one at its pixel. Why that holds:
+
+- the image drawn so far holds fragments that the un-culled frame draws too; stored depths only
+  decrease and a losing fragment lies behind the stored depth up to one float32 step, so the
+  final depth of the un-culled frame at a pixel is at most the depth there now times
+  ``1 + 2.4e-7``;
+- an object whose level drawn needs no clipping (every vertex beyond ``near`` and inside the
+  guard band) covers only pixel centres within 1/512 px (the fixed-point snap) of its unsnapped
+  triangles, so inside its vertices' image box grown by that; over a triangle ``1/y`` is at most
+  its vertices' largest, ``1/y_min``; off the triangle (by the snap) it grows at most by
+  ``(1/fx + 1/fy) / (512 c)``, ``c`` the distance from the eye to the face's plane (the gradient
+  of ``1/y`` over the image is ``(n_x / fx, -n_z / fy) / c``): each face's ``c`` is checked
+  against twice what the room left allows;
+- so if ``1/y_min + 2 (1/fx + 1/fy) / (512 c_min) < 1 / (D (1 + margin))``, ``D`` the largest
+  depth drawn so far over that pixel box (background: +inf, never hides), no fragment of the
+  object is final; skipping objects none of whose fragments is final leaves the image bit for
+  bit (a fragment that won and was overwritten later leaves the same state: every fragment that
+  lost to it loses without it too, or is overwritten in turn).
+
+The rounding of the rasteriser's plane set-up (relative 1e-16 times the triangle's condition,
+which the plane-distance check and the mesh faces' shape keep small) and of the test itself lies
+far below the margin; a degenerate or needle face (zero normal row) never passes the check."""
 
 # outcode bits
 _NEAR = 1
@@ -224,8 +252,14 @@ def _raster_tri(X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, o
 @numba.njit(cache=True, nogil=True)
 def raster_queue(TI, TF, m, ids, depth, iz_far, iz_near):
     """Rasterise the first ``m`` queued triangles (see :func:`_emit`)."""
+    raster_range(TI, TF, 0, m, ids, depth, iz_far, iz_near)
+
+
+@numba.njit(cache=True, nogil=True)
+def raster_range(TI, TF, a, b, ids, depth, iz_far, iz_near):
+    """Rasterise the queued triangles ``a .. b - 1`` in order."""
     H, W = ids.shape
-    for t in range(m):
+    for t in range(a, b):
         _raster_tri(
             TI[t, 0],
             TI[t, 1],
@@ -315,6 +349,80 @@ def _clip_plane(src, n, dst, a, b, c, d):
     return m
 
 
+@numba.njit(cache=True, nogil=True)
+def _hidden(
+    umin,
+    umax,
+    vmin,
+    vmax,
+    ymin,
+    fx,
+    fy,
+    W,
+    H,
+    depth,
+    margin,
+    planes,
+    f0,
+    fn,
+    m00,
+    m01,
+    m02,
+    m03,
+    m10,
+    m11,
+    m12,
+    m13,
+    m20,
+    m21,
+    m22,
+    m23,
+    ox,
+    oy,
+    oz,
+    reach,
+):
+    """Whether an object is certainly hidden by the image drawn so far (the rule:
+    :data:`OCCLUSION_MARGIN`): its vertices' image box ``u``, ``v`` and nearest depth ``ymin``, its
+    faces ``f0 .. f0 + fn``, object -> eye ``m``, its sphere centre ``o`` and level's reach."""
+    # the pixel centres (i + 0.5, j + 0.5) a fragment may have: within 1/512 px of the vertices'
+    # box (0.004 px covers the snap and the rounding of these bounds)
+    i0 = int(math.ceil(max(umin, -8.0) - 0.504))
+    i1 = int(math.floor(min(umax, W + 8.0) - 0.496))
+    j0 = int(math.ceil(max(vmin, -8.0) - 0.504))
+    j1 = int(math.floor(min(vmax, H + 8.0) - 0.496))
+    i0 = max(i0, 0)
+    j0 = max(j0, 0)
+    i1 = min(i1, W - 1)
+    j1 = min(j1, H - 1)
+    if i0 > i1 or j0 > j1:
+        return False  # no pixel centre: nothing to gain
+    limit = ymin / (1.0 + margin)
+    dmax = 0.0
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            d = depth[j, i]
+            if not d < limit:  # +inf (background) never hides
+                return False
+            dmax = d if d > dmax else dmax
+    room = 1.0 / (dmax * (1.0 + margin)) - 1.0 / ymin
+    if not room > 0.0:
+        return False
+    creq = 2.0 * (1.0 / fx + 1.0 / fy) / (512.0 * room)
+    # the eye in the object frame (object -> eye is rigid within 1e-6 per entry: the slack covers it)
+    ex = -(m00 * m03 + m10 * m13 + m20 * m23)
+    ey = -(m01 * m03 + m11 * m13 + m21 * m23)
+    ez = -(m02 * m03 + m12 * m13 + m22 * m23)
+    slack = (
+        1e-5 * (math.sqrt(m03 * m03 + m13 * m13 + m23 * m23) + math.sqrt(ox * ox + oy * oy + oz * oz) + reach) + 1e-9
+    )
+    for f in range(f0, f0 + fn):
+        c = planes[f, 0] * ex + planes[f, 1] * ey + planes[f, 2] * ez - planes[f, 3]
+        if not abs(c) - slack >= creq:
+            return False
+    return True
+
+
 @numba.njit(cache=True, nogil=True)  # nogil: agents' views render in parallel threads
 def render_kernel(
     V,
@@ -338,6 +446,7 @@ def render_kernel(
     marks,
     excl,
     counts,
+    planes,
 ):
     """Render all objects into ``ids`` (H, W) int32 and ``depth`` (H, W) float32.
 
@@ -351,14 +460,19 @@ def render_kernel(
     spheres : (N, 7) float64 bounding-sphere centre (object frame) and radius, then the reach of
         each level's vertices from the centre (full detail, box, coarse mesh: at least the radius)
     poses : (N, 4, 4) object2world; world2eye : (4, 4)
-    cam : (9,) float64 fx, fy, cx, cy, near, far, lod_px, cull_px, mid_px (0 turns a rule off)
+    cam : (12,) float64 fx, fy, cx, cy, near, far, lod_px, cull_px, mid_px (0 turns a rule off),
+        then occlusion culling (1 on, 0 off), its relative margin (:data:`OCCLUSION_MARGIN`) and
+        the queue length that is rasterised before the next test (:data:`FLUSH_TRIANGLES`)
     PF : (n, 6) float64 scratch (view xyz, 1/y, u, v) of one object's vertices (n: the most of
     any object at any level); PI : (n, 3) int64 scratch (fixed-point u, v, outcode);
     poly : (2, 16, 3) float64 scratch; TI (q, 7) int64, TF (q, 9) float64: the triangle queue
     cells, cell_start, members, wspheres : the scene's spatial index (``Scene.spatial_index``)
     marks : (ceil(N / 64),) int64 zeros (scratch bitmap of candidate slots; left zeroed)
     excl : (k,) int64 slots not drawn
-    counts : (3,) int64 out: objects drawn at full detail, as their box, as their coarse mesh
+    counts : (4,) int64 out: objects drawn at full detail, as their box, as their coarse mesh,
+        then the objects skipped as certainly hidden (occlusion culling; not counted as drawn)
+    planes : (Nf, 4) float64 each face's object-frame unit normal and offset ``n . a`` (a zero
+        row for a degenerate face): occlusion culling's plane-distance check
 
     Returns the number of objects drawn, or -1 if the triangle queue was too small (the caller
     grows it and calls again).
@@ -382,6 +496,11 @@ def render_kernel(
     lod_px = cam[6]
     cull_px = cam[7]
     mid_px = cam[8]
+    occ = cam[9] != 0.0
+    occ_margin = cam[10]
+    flush_at = np.int64(cam[11])
+    hidden = 0
+    flushed = 0  # queue rows already rasterised (occlusion culling reads the image made so far)
     fmax = max(fx, fy)
     poly_a = poly[0]
     poly_b = poly[1]
@@ -565,6 +684,21 @@ def render_kernel(
                     and (ccz - gz * ccy) * ngz < -rr
                     and (-ccz - gz * ccy) * ngz < -rr
                 )
+            if occ and m - flushed >= flush_at:
+                raster_range(TI, TF, flushed, m, ids, depth, iz_far, iz_near)
+                flushed = m
+            test = occ and inside
+            if test:
+                # worth testing only where the pixel under the centre already shows a surface in
+                # front of the centre (a heuristic: it only decides whether to test)
+                ic = int(math.floor(min(max(cx + fx * ccx / ccy, -1.0), W + 1.0)))
+                jc = int(math.floor(min(max(cy - fy * ccz / ccy, -1.0), H + 1.0)))
+                test = 0 <= ic < W and 0 <= jc < H and depth[jc, ic] < ccy
+            umin = np.inf
+            umax = -np.inf
+            vmin = np.inf
+            vmax = -np.inf
+            ymin = np.inf
             for v in range(vn):  # PF, PI rows: the object's own vertices (its faces index only them)
                 gv = v0 + v
                 x = m00 * V[gv, 0] + m01 * V[gv, 1] + m02 * V[gv, 2] + m03
@@ -586,6 +720,52 @@ def render_kernel(
                     PF[v, 5] = vv
                     PI[v, 0] = _fix(uu)
                     PI[v, 1] = _fix(vv)
+                    if test:
+                        umin = min(umin, uu)
+                        umax = max(umax, uu)
+                        vmin = min(vmin, vv)
+                        vmax = max(vmax, vv)
+                        ymin = min(ymin, y)
+            if test and ymin > near:
+                if _hidden(
+                    umin,
+                    umax,
+                    vmin,
+                    vmax,
+                    ymin,
+                    fx,
+                    fy,
+                    W,
+                    H,
+                    depth,
+                    occ_margin,
+                    planes,
+                    f0,
+                    fn,
+                    m00,
+                    m01,
+                    m02,
+                    m03,
+                    m10,
+                    m11,
+                    m12,
+                    m13,
+                    m20,
+                    m21,
+                    m22,
+                    m23,
+                    spheres[s, 0],
+                    spheres[s, 1],
+                    spheres[s, 2],
+                    reach,
+                ):
+                    hidden += 1
+                    drawn -= 1
+                    if use_box:
+                        coarse -= 1
+                    elif use_mid and slots[s, 9] > 0:
+                        mid -= 1
+                    continue
             for f in range(f0, f0 + fn):
                 a = F[f, 0] - v0
                 b = F[f, 1] - v0
@@ -675,10 +855,11 @@ def render_kernel(
                 )
                 if m < 0:
                     return -1
-    raster_queue(TI, TF, m, ids, depth, iz_far, iz_near)
+    raster_range(TI, TF, flushed, m, ids, depth, iz_far, iz_near)
     counts[0] = drawn - coarse - mid
     counts[1] = coarse
     counts[2] = mid
+    counts[3] = hidden
     return drawn
 
 

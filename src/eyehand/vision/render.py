@@ -67,7 +67,7 @@ class BuiltinRenderer:
 
     kind = "builtin"
 
-    def __init__(self, camera: Camera | None = None, lod: bool = False) -> None:
+    def __init__(self, camera: Camera | None = None, lod: bool = False, occlusion: bool = True) -> None:
         from . import raster  # numba kernels load with the backend
 
         self._raster = raster
@@ -77,6 +77,11 @@ class BuiltinRenderer:
         if not isinstance(lod, bool):
             raise ValueError(f"lod must be True or False, got {lod!r}")  # noqa: TRY004 (project rule)
         self.lod = lod
+        if not isinstance(occlusion, bool):
+            raise ValueError(f"occlusion must be True or False, got {occlusion!r}")  # noqa: TRY004 (project rule)
+        self.occlusion = occlusion
+        """Exact occlusion culling: objects certainly hidden behind what is already drawn are
+        skipped (the same image bit for bit; raster.OCCLUSION_MARGIN). False: none skipped."""
         """Level of detail: small objects coarse, far ones as boxes, sub-pixel ones not drawn
         (see raster.LOD_MID_PX, LOD_PX, CULL_PX)."""
         c = self.camera
@@ -91,9 +96,14 @@ class BuiltinRenderer:
                 raster.LOD_PX if lod else 0.0,
                 raster.CULL_PX if lod else 0.0,
                 raster.LOD_MID_PX if lod else 0.0,
+                1.0,
+                raster.OCCLUSION_MARGIN,
+                raster.FLUSH_TRIANGLES,
             ]
         )
-        self._counts = np.zeros(3, dtype=np.int64)
+        self._counts = np.zeros(4, dtype=np.int64)
+        self.objects_hidden = 0
+        """Objects skipped in the last frame as certainly hidden (occlusion culling)."""
         self._poly = np.zeros((2, 16, 3))
         self._w2e = np.eye(4)
         self._nv = -1
@@ -114,6 +124,7 @@ class BuiltinRenderer:
         self._F = g["F"]
         self._slots = g["slots"]
         self._spheres = g["spheres"]
+        self._planes = g["planes"]
         nv = max(int(g["max_object_vertices"]), 16)
         if nv > self._nv:
             self._PF = np.zeros((nv, 6))
@@ -164,6 +175,7 @@ class BuiltinRenderer:
             self._excl = slots
             self._excluded = excl
         ix = scene.spatial_index()
+        self._cam[9] = 1.0 if self.occlusion else 0.0
         while True:
             n = self._raster.render_kernel(
                 self._V,
@@ -187,6 +199,7 @@ class BuiltinRenderer:
                 self._marks,
                 self._excl,
                 self._counts,
+                self._planes,
             )
             if n >= 0:
                 break
@@ -196,6 +209,7 @@ class BuiltinRenderer:
         self.objects_drawn = n
         self.objects_coarse = int(self._counts[1])
         self.objects_mid = int(self._counts[2])
+        self.objects_hidden = int(self._counts[3])
         return ids, depth
 
     def close(self) -> None:
