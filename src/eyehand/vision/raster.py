@@ -48,8 +48,8 @@ SPAN_MIN_WIDTH = 8
 """Triangles whose pixel box is at least this wide are traversed by covered spans per row."""
 GUARD = 8.0  # guard band, in half-image widths beyond the image centre
 FLUSH_TRIANGLES = 256
-"""Occlusion culling: the queue is rasterised (in order) whenever this many triangles wait, so
-the later objects are tested against the image drawn so far."""
+"""Occlusion culling: the queue is rasterised (in order) and emptied whenever this many triangles
+wait, so the later objects are tested against the image drawn so far."""
 OCCLUSION_MARGIN = 1e-5
 """Occlusion culling's relative depth margin (float32 rounding is 6e-8). The rule, exact: the
 objects are drawn in slot order as without culling, and an object is skipped only when none of
@@ -252,14 +252,8 @@ def _raster_tri(X0, Y0, X1, Y1, X2, Y2, u0, v0, iy0, u1, v1, iy1, u2, v2, iy2, o
 @numba.njit(cache=True, nogil=True)
 def raster_queue(TI, TF, m, ids, depth, iz_far, iz_near):
     """Rasterise the first ``m`` queued triangles (see :func:`_emit`)."""
-    raster_range(TI, TF, 0, m, ids, depth, iz_far, iz_near)
-
-
-@numba.njit(cache=True, nogil=True)
-def raster_range(TI, TF, a, b, ids, depth, iz_far, iz_near):
-    """Rasterise the queued triangles ``a .. b - 1`` in order."""
     H, W = ids.shape
-    for t in range(a, b):
+    for t in range(m):
         _raster_tri(
             TI[t, 0],
             TI[t, 1],
@@ -500,7 +494,6 @@ def render_kernel(
     occ_margin = cam[10]
     flush_at = np.int64(cam[11])
     hidden = 0
-    flushed = 0  # queue rows already rasterised (occlusion culling reads the image made so far)
     fmax = max(fx, fy)
     poly_a = poly[0]
     poly_b = poly[1]
@@ -684,9 +677,11 @@ def render_kernel(
                     and (ccz - gz * ccy) * ngz < -rr
                     and (-ccz - gz * ccy) * ngz < -rr
                 )
-            if occ and m - flushed >= flush_at:
-                raster_range(TI, TF, flushed, m, ids, depth, iz_far, iz_near)
-                flushed = m
+            if occ and m >= flush_at:
+                # occlusion culling tests against the image drawn so far: draw the queue (in
+                # order) and start it again
+                raster_queue(TI, TF, m, ids, depth, iz_far, iz_near)
+                m = 0
             test = occ and inside
             if test:
                 # worth testing only where the pixel under the centre already shows a surface in
@@ -855,7 +850,7 @@ def render_kernel(
                 )
                 if m < 0:
                     return -1
-    raster_range(TI, TF, flushed, m, ids, depth, iz_far, iz_near)
+    raster_queue(TI, TF, m, ids, depth, iz_far, iz_near)
     counts[0] = drawn - coarse - mid
     counts[1] = coarse
     counts[2] = mid
