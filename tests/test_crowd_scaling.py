@@ -32,7 +32,7 @@ def _drawn_per_view(n_agents):
     drawn = []
     for a in list(w.agents.values())[:: max(1, n_agents // 40)]:
         r.render(w.scene, a.state.eye2world, (a.head_id,))
-        drawn.append(r.objects_drawn)
+        drawn.append(r.objects_drawn + r.objects_hidden)  # a hidden object's vertices were transformed too
     return float(np.mean(drawn)), len(w.scene)
 
 

@@ -45,8 +45,8 @@ def _boxes(ids):
 def test_lod_agrees_with_full_detail_on_ids_and_boxes(crowd_scene):
     scene = crowd_scene
     cam = Camera()
-    full = make_renderer("builtin", cam, lod=False)
-    lod = make_renderer("builtin", cam, lod=True)
+    full = make_renderer("builtin", cam, lod=False, occlusion=False)  # the counts below: level of detail only
+    lod = make_renderer("builtin", cam, lod=True, occlusion=False)
     rng = np.random.default_rng(17)
     kept = total = 0
     shifts = []

@@ -18,6 +18,7 @@ Unused entries are 0. A mesh's triangles are ``triangles[tri_start[j] : tri_star
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -326,8 +327,21 @@ class Obstacles:
 
     def reposed(self, world2object: np.ndarray, centre: np.ndarray) -> Obstacles:
         """The same obstacles with ``world2object`` (m, 4, 4) and ``centre`` (m, 3) worked out by
-        the caller (as :meth:`take`: the arrays are trusted, and become read-only)."""
-        fields = dict(self.__dict__)
+        the caller (as :meth:`take`: the values are trusted, and the arrays become read-only).
+
+        Raises
+        ------
+        ValueError
+            For arrays that are not float64 of those shapes.
+        """
+        m = len(self.ids)
+        for name, a, shape in (("world2object", world2object, (m, 4, 4)), ("centre", centre, (m, 3))):
+            if not isinstance(a, np.ndarray) or a.dtype != np.float64 or a.shape != shape:
+                raise ValueError(
+                    f"{name} must be a float64 array of shape {shape}, got "
+                    f"{getattr(a, 'dtype', type(a).__name__)} {getattr(a, 'shape', '')}"
+                )
+        fields = {name: getattr(self, name) for name in _FIELDS}
         fields["world2object"] = np.ascontiguousarray(world2object)
         fields["centre"] = np.ascontiguousarray(centre)
         return Obstacles._trusted(fields)
@@ -372,3 +386,6 @@ class Obstacles:
         for k in self.kind.tolist():
             counts[names[k]] = counts.get(names[k], 0) + 1
         return f"Obstacles(m={len(self)}, {counts}, triangles={len(self.triangles)})"
+
+
+_FIELDS = tuple(f.name for f in dataclasses.fields(Obstacles))  # what reposed() copies

@@ -88,8 +88,11 @@ _SET = tuple(
 
 def make_event(time: float, kind: EventKind, object_id: int, agent, layer, displacement, reason) -> MemoryEvent:
     """``MemoryEvent(time, kind, object_id, agent, layer, displacement, reason)``, the fields as
-    given (no conversion or check: for the memories' own well-formed values), made in about half
-    the time of the dataclass's frozen ``__init__``."""
+    given (no conversion: for the memories' own well-formed values), made in about half the time
+    of the dataclass's frozen ``__init__``. Raises TypeError for a ``kind`` that is not an
+    :class:`EventKind`."""
+    if type(kind) is not EventKind:
+        raise TypeError(f"kind must be an EventKind, got {kind!r}")
     e = _NEW(MemoryEvent)
     s0, s1, s2, s3, s4, s5, s6 = _SET
     s0(e, time)

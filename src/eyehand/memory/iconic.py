@@ -597,9 +597,21 @@ class IconicMemory:
         return [bool(oid < n and seg[oid]) for oid in ids]
 
     def forget_held(self, object_ids: list[int]) -> None:
-        """Drop remembered objects at once (no event), by ids this memory holds (unchecked: a
-        caller that read them from :attr:`ids` at this look; see :meth:`forget_ids`)."""
-        self._remove_rows(self._lut[object_ids])
+        """Drop remembered objects at once (no event), by ids this memory holds (read from
+        :attr:`ids`; see :meth:`forget_ids` for any ids).
+
+        Raises
+        ------
+        ValueError
+            For an id this memory does not hold (nothing is dropped then).
+        """
+        ids = np.asarray(object_ids, dtype=np.int64).reshape(-1)
+        lut = self._lut
+        inside = (ids >= 0) & (ids < len(lut))
+        rows = np.where(inside, lut[np.where(inside, ids, 0)], -1)
+        if len(rows) and (rows < 0).any():
+            raise ValueError(f"forget_held: ids not held by this memory: {ids[rows < 0][:5].tolist()}")
+        self._remove_rows(rows)
 
     def is_body(self, object_id: int) -> bool:
         """Is ``object_id`` a segment of a body (another agent's; the own body is never held)?"""

@@ -331,7 +331,8 @@ def _build_geometry(scene, version: int) -> dict:
 def face_planes(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """(Nf, 4) each face's unit normal and offset ``n . a`` in the object frame, for occlusion
     culling's plane-distance check (:data:`eyehand.vision.raster.OCCLUSION_MARGIN`). A
-    degenerate or needle face (sine of its largest angle under 1e-6) gets a zero row, which never
+    degenerate or needle face (sine of the angle between its two longest edges under 1e-6) gets a
+    zero row, which never
     passes the check."""
     out = np.zeros((len(F), 4))
     if len(F):

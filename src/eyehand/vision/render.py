@@ -77,13 +77,14 @@ class BuiltinRenderer:
         if not isinstance(lod, bool):
             raise ValueError(f"lod must be True or False, got {lod!r}")  # noqa: TRY004 (project rule)
         self.lod = lod
+        """Level of detail: small objects coarse, far ones as boxes, sub-pixel ones not drawn
+        (see raster.LOD_MID_PX, LOD_PX, CULL_PX)."""
         if not isinstance(occlusion, bool):
             raise ValueError(f"occlusion must be True or False, got {occlusion!r}")  # noqa: TRY004 (project rule)
         self.occlusion = occlusion
         """Exact occlusion culling: objects certainly hidden behind what is already drawn are
-        skipped (the same image bit for bit; raster.OCCLUSION_MARGIN). False: none skipped."""
-        """Level of detail: small objects coarse, far ones as boxes, sub-pixel ones not drawn
-        (see raster.LOD_MID_PX, LOD_PX, CULL_PX)."""
+        skipped (the same image bit for bit; raster.OCCLUSION_MARGIN). False: none skipped. Read
+        when the renderer is made."""
         c = self.camera
         self._cam = np.array(
             [
@@ -112,7 +113,8 @@ class BuiltinRenderer:
         self._version = None
         self._scene = None
         self.objects_drawn = 0
-        """Objects drawn in the last frame (survivors of frustum and size culling)."""
+        """Objects drawn in the last frame (survivors of frustum, size and occlusion culling: the
+        objects skipped as hidden are counted in ``objects_hidden``, not here)."""
         self.objects_coarse = 0
         """Of those, objects drawn as their bounding box (level of detail)."""
         self.objects_mid = 0
@@ -216,7 +218,7 @@ class BuiltinRenderer:
         pass
 
 
-def make_renderer(kind: str | None = None, camera: Camera | None = None, lod: bool = False):
+def make_renderer(kind: str | None = None, camera: Camera | None = None, lod: bool = False, occlusion: bool = True):
     """A renderer of the chosen backend.
 
     Parameters
@@ -228,6 +230,8 @@ def make_renderer(kind: str | None = None, camera: Camera | None = None, lod: bo
         :mod:`eyehand.vision.raster` and :mod:`eyehand.vision.lod`). Off by default: every
         object in the frustum at full detail, the exact rules. The world's
         peripheral eye turns it on. The gl backend always draws full detail.
+    occlusion : exact occlusion culling of the builtin backend (the same image; default on;
+        False draws every candidate). The gl backend's depth test needs none.
 
     Raises
     ------
@@ -243,8 +247,10 @@ def make_renderer(kind: str | None = None, camera: Camera | None = None, lod: bo
     if kind not in RENDERER_KINDS:
         raise ValueError(f"{source} must be one of {RENDERER_KINDS}, got {kind!r}")
     camera = Camera() if camera is None else camera
+    if not isinstance(occlusion, bool):
+        raise ValueError(f"occlusion must be True or False, got {occlusion!r}")  # noqa: TRY004 (project rule)
     if kind == "builtin":
-        return BuiltinRenderer(camera, lod=lod)
+        return BuiltinRenderer(camera, lod=lod, occlusion=occlusion)
     from .gl import GLRenderer
 
     return GLRenderer(camera)

@@ -20,6 +20,7 @@ import numba
 import numpy as np
 
 from ..collision import Obstacles
+from ..validate import check_int
 
 NEAR_M = 1.0  # obstacles whose bounding sphere comes this close to the shoulder are considered (arm + hand < 0.9 m)
 NEAR_SLACK_M = 0.3  # a cached candidate set holds while the shoulder stays this close to where it was built
@@ -54,6 +55,19 @@ def _centre(T, local_centre, s, i):
     ]
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _inverse_pose(T, w2o, r):
+    """Row ``r`` of ``w2o``: the inverse of the rigid ``T``, byte for byte ``collision.rigid_inverse``
+    (its einsum's sum from 0.0, so the sign of a zero is the same)."""
+    tx, ty, tz = T[0, 3], T[1, 3], T[2, 3]
+    for i in range(3):
+        for j in range(3):
+            w2o[r, i, j] = T[j, i]
+        w2o[r, i, 3] = -(((0.0 + T[0, i] * tx) + T[1, i] * ty) + T[2, i] * tz)
+        w2o[r, 3, i] = 0.0
+    w2o[r, 3, 3] = 1.0
+
+
 @numba.njit(cache=True, nogil=True)
 def pose_obstacles(poses, idx, local_centre, w2o, centre):
     """Rows of ``w2o`` (k, 4, 4) and ``centre`` (k, 3): the inverse pose and the world bounding-sphere
@@ -62,14 +76,9 @@ def pose_obstacles(poses, idx, local_centre, w2o, centre):
     for r in range(idx.shape[0]):
         s = idx[r]
         T = poses[s]
-        tx, ty, tz = T[0, 3], T[1, 3], T[2, 3]
         for i in range(3):
             centre[r, i] = _centre(T, local_centre, s, i)
-            for j in range(3):
-                w2o[r, i, j] = T[j, i]
-            w2o[r, i, 3] = -(((0.0 + T[0, i] * tx) + T[1, i] * ty) + T[2, i] * tz)
-            w2o[r, 3, i] = 0.0
-        w2o[r, 3, 3] = 1.0
+        _inverse_pose(T, w2o, r)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -119,13 +128,7 @@ def near_kept(poses, idx, local_centre, bound, ids, exclude, p, radius, keep, w2
         centre[k, 0] = c0
         centre[k, 1] = c1
         centre[k, 2] = c2
-        tx, ty, tz = T[0, 3], T[1, 3], T[2, 3]
-        for i in range(3):
-            for j in range(3):
-                w2o[k, i, j] = T[j, i]
-            w2o[k, i, 3] = -(((0.0 + T[0, i] * tx) + T[1, i] * ty) + T[2, i] * tz)
-            w2o[k, 3, i] = 0.0
-        w2o[k, 3, 3] = 1.0
+        _inverse_pose(T, w2o, k)
         k += 1
     return k
 
@@ -201,10 +204,11 @@ class WorldGeometry:
             hit = (p.copy(), idx, allobs.bound[idx], allobs.ids[idx], self._owner[idx] != 0, self._now)
             self._near_cache[agent_name] = hit
         _, idx, bound, ids, is_body, _ = hit
+        excl = np.array([check_int("exclude_ids", i) for i in exclude_ids], dtype=np.int64) if exclude_ids else _NO_IDS
         if known_ids is not None:  # the planner's query (once per plan): the arrays' way
             w2o, c = self._posed(idx)
             keep = np.linalg.norm(c - p, axis=1) - bound < NEAR_M
-            for oid in exclude_ids:
+            for oid in excl.tolist():
                 keep &= ids != oid
             known = known_ids if isinstance(known_ids, (set, frozenset)) else set(known_ids)
             keep &= is_body | np.array([i in known for i in ids.tolist()], dtype=bool)
@@ -213,7 +217,6 @@ class WorldGeometry:
         # the guard's query (every tick of a moving arm): one kernel pass, the same bytes
         m = len(idx)
         keep_at, w2o, c = np.empty(m, dtype=np.int64), np.empty((m, 4, 4)), np.empty((m, 3))
-        excl = np.array(exclude_ids, dtype=np.int64) if exclude_ids else _NO_IDS
         n = near_kept(self.scene.poses, idx, allobs.local_centre, bound, ids, excl, p, NEAR_M, keep_at, w2o, c)
         slots = idx[keep_at[:n]]
         last = self._kept.get(agent_name)
