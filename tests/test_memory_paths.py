@@ -565,3 +565,47 @@ def test_compact_rows_lut_is_compact_rows_and_the_lookup_update(seed):
         assert m_a == m_b and lut_a.tolist() == lut_b.tolist()
         for x, y in zip(a, b):
             assert x[:m_a].tobytes() == y[:m_b].tobytes()
+
+
+@pytest.mark.parametrize("drops", [True, False])
+def test_event_layers_are_the_layers_at_delivery(drops, monkeypatch):
+    """Each store event's layer (taken from one snapshot per look, made lazily for muted events) is
+    the layer its id had when the look's events were delivered: ``_first_layer`` asked per id."""
+    checked = outside = 0
+    for seed in range(3):
+        for cfg in (
+            dict(iconic=Retention(0.5, 8), stm=Retention(2.0, 2), ltm=Retention(5.0, 4)),
+            dict(
+                iconic=Retention(1.0, 12),
+                stm=Retention(3.0, 3),
+                ltm=Retention(4.0, 6),
+                rules=PromotionRules(scene_cone=0.9),
+            ),
+        ):
+            log = EventLog(sink=[].append, keep=False)
+            log.drops_segments = drops
+            mem = LayeredMemory(events=log, agent="me", bodies=_bodies, moved_min_distance=0.05, **cfg)
+            st = mem.store
+            deliver = st._deliver
+            snap: dict = {}
+
+            def at_delivery(t, pending, deliver=deliver, mem=mem, st=st, snap=snap):
+                snap.clear()
+                snap.update({int(o): mem._first_layer(int(o)) for o in st.ids.tolist()})
+                return deliver(t, pending)
+
+            monkeypatch.setattr(st, "_deliver", at_delivery)
+            last = 0.0
+            for t, moves, obs, view in _looks(seed, 60):
+                t = max(t, last)
+                last = t
+                for a, b in zip(moves[:-1], moves[1:]):
+                    mem.on_view_moved(a, b)
+                for e in mem.observe(obs, t, eye2world=moves[-1], view=view):
+                    if e.kind in (EventKind.PROMOTED, EventKind.EVICTED, EventKind.FORGOTTEN) or e.layer is None:
+                        continue
+                    if e.object_id in snap:
+                        assert e.layer == snap[e.object_id], (seed, t, e)
+                        checked += 1
+                        outside += e.layer != "iconic"
+    assert checked > 1000 and outside > 100  # events of every layer were compared
