@@ -45,13 +45,13 @@ def test_near_is_the_brute_force_subset_bit_for_bit():
     assert checked > 100  # the queries found tables, chairs, glasses and neighbours
 
 
-def test_pose_obstacles_is_byte_for_byte_the_einsums():
+def test_obstacle_poses_are_byte_for_byte_the_einsums():
     """Signed rotations by quarter turns, zero and minus-zero translations and centres: the kernel
     keeps the einsums' order and its 0.0 start, so every byte (the sign of each zero) matches."""
     from itertools import permutations
 
     from eyehand.collision import rigid_inverse
-    from eyehand.world.contacts import pose_obstacles
+    from eyehand.world.contacts import near_kept
 
     rng = np.random.default_rng(2)
     perms = [np.eye(3)[list(p)] for p in permutations(range(3))]
@@ -65,7 +65,11 @@ def test_pose_obstacles_is_byte_for_byte_the_einsums():
     local = rng.choice([0.0, -0.0, 0.1, -0.3], size=(n, 3))
     idx = rng.permutation(n)[:300].astype(np.int64)
     w2o, centre = np.empty((len(idx), 4, 4)), np.empty((len(idx), 3))
-    pose_obstacles(T, idx, local, w2o, centre)
+    keep = np.empty(len(idx), dtype=np.int64)  # every row kept: no radius, no exclusion
+    n = near_kept(
+        T, idx, local, np.zeros(len(idx)), idx, np.zeros(0, dtype=np.int64), np.zeros(3), np.inf, keep, w2o, centre
+    )
+    assert n == len(idx) and (keep == np.arange(len(idx))).all()
     want_centre = np.einsum("nij,nj->ni", T[idx, :3, :3], local[idx]) + T[idx, :3, 3]
     assert w2o.tobytes() == rigid_inverse(T[idx]).tobytes()
     assert centre.tobytes() == want_centre.tobytes()

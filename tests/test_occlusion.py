@@ -201,7 +201,7 @@ def test_a_negative_margin_breaks_the_images(monkeypatch):
         a, b, _ = _pair(s, np.eye(4))
         differ += not _same(a, b)
     assert differ > 0
-    monkeypatch.setattr(raster, "OCCLUSION_MARGIN", 1e-5)
+    monkeypatch.undo()  # the true margin
     for seed in range(6):
         s = _wall_scene(np.random.default_rng(seed), 0.004, True)
         a, b, _ = _pair(s, np.eye(4))

@@ -581,11 +581,8 @@ class IconicMemory:
     def observed(self, events: list[MemoryEvent]) -> list[MemoryEvent]:
         """``events`` less those about body segments while :attr:`events` wants none
         (``EventLog.segments_wanted``): what a caller that made them should send."""
-        if not events or self.events.segments_wanted():
-            return events
-        seg = self._seg_lut
-        n = len(seg)
-        return [e for e in events if not (e.object_id < n and seg[e.object_id])]
+        muted = self.muted([e.object_id for e in events])
+        return events if muted is None else [e for e, m in zip(events, muted) if not m]
 
     def muted(self, ids: list[int]) -> list[bool] | None:
         """For the ids of events to send: which ones :meth:`observed` would leave out (body
@@ -794,8 +791,12 @@ class IconicMemory:
         Returns ``(ids, items, looked, in_scene)``: (m,) int64, (m,) int64, (m,) bool, (m,) bool
         (``looked``: within ``look_cone``; ``in_scene``: within ``scene_cone``).
         """
+        return _k.seen_in_cones(*self._cone_args(look_cone, scene_cone))
+
+    def _cone_args(self, look_cone: float, scene_cone: float | None) -> tuple:
+        """The store's columns and the two cones' cosines, as the cone kernels read them."""
         cs = float(np.cos(scene_cone)) if scene_cone is not None else 0.0
-        return _k.seen_in_cones(
+        return (
             self._status,
             self._ids,
             self._item,
@@ -811,18 +812,7 @@ class IconicMemory:
         the seen items, those within ``look_cone`` and those within ``scene_cone`` (each (m,)
         int64, ascending, unique), and the seen ids marked in ``outside_lut`` (an id-indexed int8
         array; storage order), whose marks it clears."""
-        cs = float(np.cos(scene_cone)) if scene_cone is not None else 0.0
-        return _k.seen_items_in_cones(
-            self._status,
-            self._ids,
-            self._item,
-            self._P_view,
-            self._n,
-            float(np.cos(look_cone)),
-            cs,
-            scene_cone is not None,
-            outside_lut,
-        )
+        return _k.seen_items_in_cones(*(*self._cone_args(look_cone, scene_cone), outside_lut))
 
     def is_seen(self, object_id) -> bool:
         """Was ``object_id`` in the last percept (whole or partial)? False when it is not remembered."""

@@ -461,15 +461,49 @@ def leaving_iconic(ids, times, outside_sorted, t, max_age, capacity):
     """Rows that leave the iconic layer at ``t``: those in it (id not in ``outside_sorted``, an
     ascending array) seen more than ``max_age`` s ago (``max_age`` < 0: no limit), then beyond
     ``capacity`` (< 0: no limit) the least recently seen (among equal times the larger id goes).
-    Returns the rows, ascending. (:func:`leaving_iconic_lut` with the ids as a mark array.)"""
-    top = 0
-    for r in range(len(ids)):
-        top = max(top, ids[r] + 1)
-    lut = np.zeros(top, dtype=np.int8)
-    for o in outside_sorted:
-        if 0 <= o < top:
-            lut[o] = 1
-    return leaving_iconic_lut(ids, times, lut, t, max_age, capacity)
+    Returns the rows, ascending."""
+    n = len(ids)
+    inside = np.ones(n, dtype=np.bool_)
+    if len(outside_sorted):
+        for r in range(n):
+            i = np.searchsorted(outside_sorted, ids[r])
+            if i < len(outside_sorted) and outside_sorted[i] == ids[r]:
+                inside[r] = False
+    keep = inside.copy()
+    if max_age >= 0.0:
+        for r in range(n):
+            if not ((t - times[r]) <= max_age):
+                keep[r] = False
+    if capacity >= 0:
+        m = 0
+        for r in range(n):
+            if keep[r]:
+                m += 1
+        if m > capacity:
+            alive = np.empty(m, dtype=np.int64)
+            m = 0
+            for r in range(n):
+                if keep[r]:
+                    alive[m] = r
+                    m += 1
+            # np.lexsort((ids, -times)): most recent first, then the smaller id
+            o1 = np.argsort(ids[alive], kind="mergesort")
+            a1 = alive[o1]
+            o2 = np.argsort(-times[a1], kind="mergesort")
+            order = a1[o2]
+            for q in range(capacity, m):
+                keep[order[q]] = False
+    c = 0
+    for r in range(n):
+        if inside[r] and not keep[r]:
+            c += 1
+    out = np.empty(c, dtype=np.int64)
+    c = 0
+    for r in range(n):
+        if inside[r] and not keep[r]:
+            out[c] = r
+            c += 1
+    return out
 
 
 @numba.njit(cache=True, nogil=True)

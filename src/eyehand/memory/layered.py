@@ -261,19 +261,11 @@ class LayeredMemory:
             return events
         return events + self._send_lazy(t, mine)
 
-    def _send(self, t: float, pending: list[tuple]) -> list[MemoryEvent]:
+    def _send_lazy(self, t: float, pending: list[tuple]) -> list[MemoryEvent] | LazyEvents:
         """Make this memory's pending events (``(id, kind order, kind, layer, reason)`` tuples) in
         delivery order (by id, then kind; ties in the order made), send those the log wants
-        (``IconicMemory.observed``) and return them all."""
-        pending.sort(key=_BY_ID_KIND)
-        agent = self.agent
-        muted = self.store.muted([p[0] for p in pending])
-        out = [make_event(t, kind, oid, agent, layer, None, why) for oid, _, kind, layer, why in pending]
-        self.events.emit_all(out if muted is None else [e for e, m in zip(out, muted) if not m])
-        return out
-
-    def _send_lazy(self, t: float, pending: list[tuple]) -> list[MemoryEvent] | LazyEvents:
-        """:meth:`_send`, but the events not sent are made only when read (a :class:`LazyEvents`)."""
+        (``IconicMemory.muted``) and return them all; those not sent are made only when read (a
+        :class:`LazyEvents`)."""
         pending.sort(key=_BY_ID_KIND)
         agent = self.agent
         muted = self.store.muted([p[0] for p in pending])
@@ -368,7 +360,7 @@ class LayeredMemory:
         for item in sorted({self.store.item_of(oid) for oid in now}):
             self._promote(item, t, {"task"}, self.rules.reach_to_ltm, out, stm=not self.rules.reach_to_ltm)
         out += self._forget_by_limits(t)
-        self._send(t, out)
+        self._send_lazy(t, out)
         return now
 
     @property
@@ -401,7 +393,7 @@ class LayeredMemory:
             out,
         )
         out += self._forget_by_limits(t)  # capacities hold after every promotion
-        self._send(t, out)
+        self._send_lazy(t, out)
         return True
 
     def _forget_by_limits(self, t: float) -> list[tuple]:
@@ -488,7 +480,7 @@ class LayeredMemory:
             raise ValueError(f"time must not go back: got {t!r} after {self._last!r}")
         self._last = t
         out = self._forget_by_limits(t)
-        return self._send(t, out) if out else []
+        return list(self._send_lazy(t, out)) if out else []
 
     # ---------------------------------------------------------------- queries
     def layers_of(self, object_id) -> tuple[str, ...]:
@@ -613,7 +605,7 @@ class LayeredMemory:
         if sense == "touch":
             self._promote(item, t, {"reach_target"}, self.rules.reach_to_ltm, mine)
         mine += self._forget_by_limits(t)
-        return events + self._send(t, mine)
+        return events + list(self._send_lazy(t, mine))
 
     def observe_heard(self, object_id, p_in_view, cov_in_view, time: float, eye2world=None) -> list:
         """Where ``object_id`` was heard: see :meth:`observe_sensed`."""

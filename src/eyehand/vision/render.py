@@ -97,7 +97,7 @@ class BuiltinRenderer:
                 raster.LOD_PX if lod else 0.0,
                 raster.CULL_PX if lod else 0.0,
                 raster.LOD_MID_PX if lod else 0.0,
-                1.0,
+                1.0 if occlusion else 0.0,
                 raster.OCCLUSION_MARGIN,
                 raster.FLUSH_TRIANGLES,
             ]
@@ -177,7 +177,6 @@ class BuiltinRenderer:
             self._excl = slots
             self._excluded = excl
         ix = scene.spatial_index()
-        self._cam[9] = 1.0 if self.occlusion else 0.0
         while True:
             n = self._raster.render_kernel(
                 self._V,

@@ -229,7 +229,6 @@ class Scanner:
         if not math.isfinite(time):
             raise ValueError(f"time must be finite, got {time!r}")
         prm = self._prm
-        prm[0] = COVER_DEPTH_MARGIN_M
         prm[1] = camera.fx
         prm[2] = camera.fy
         prm[3] = camera.cx

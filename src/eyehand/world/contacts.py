@@ -69,19 +69,6 @@ def _inverse_pose(T, w2o, r):
 
 
 @numba.njit(cache=True, nogil=True)
-def pose_obstacles(poses, idx, local_centre, w2o, centre):
-    """Rows of ``w2o`` (k, 4, 4) and ``centre`` (k, 3): the inverse pose and the world bounding-sphere
-    centre of slots ``idx``, byte for byte what ``collision.rigid_inverse`` and
-    ``Obstacles.with_poses`` compute (their einsums' sums in the same order, from 0.0)."""
-    for r in range(idx.shape[0]):
-        s = idx[r]
-        T = poses[s]
-        for i in range(3):
-            centre[r, i] = _centre(T, local_centre, s, i)
-        _inverse_pose(T, w2o, r)
-
-
-@numba.njit(cache=True, nogil=True)
 def candidates_near(poses, local_centre, bound, owner, own, p, limit, out):
     """Slots (ascending, into ``out``; returns how many) whose bounding sphere comes within
     ``limit`` of ``p`` and whose owner code is not ``own``."""
@@ -103,9 +90,10 @@ def candidates_near(poses, local_centre, bound, owner, own, p, limit, out):
 def near_kept(poses, idx, local_centre, bound, ids, exclude, p, radius, keep, w2o, centre):
     """The cached candidates ``idx`` whose bounding sphere (at the current ``poses``) comes within
     ``radius`` of ``p`` and whose id is not in ``exclude``: their positions in ``idx`` into ``keep``
-    (ascending; returns how many), their inverse poses and centres into ``w2o``, ``centre`` (the
-    arithmetic of :func:`pose_obstacles`, and the distance as ``np.linalg.norm(c - p, axis=1)``
-    sums it: ((x0^2 + x1^2) + x2^2))."""
+    (ascending; returns how many), their inverse poses and centres into ``w2o``, ``centre``: byte
+    for byte ``collision.rigid_inverse`` and ``Obstacles.with_poses`` (their einsums' sums in the
+    same order, from 0.0), and the distance as ``np.linalg.norm(c - p, axis=1)`` sums it:
+    ((x0^2 + x1^2) + x2^2)."""
     k = 0
     for r in range(idx.shape[0]):
         s = idx[r]
@@ -133,14 +121,6 @@ def near_kept(poses, idx, local_centre, bound, ids, exclude, p, radius, keep, w2
     return k
 
 
-@dataclass
-class _Kept:
-    """An agent's last guard query: the scene slots it kept and their obstacles."""
-
-    slots: np.ndarray
-    obstacles: Obstacles
-
-
 class WorldGeometry:
     """Packed obstacles of a scene, rebuilt on ``geometry_version``; each query re-poses only the
     candidates near the asking agent."""
@@ -152,7 +132,7 @@ class WorldGeometry:
         self._owner = np.zeros(0, dtype=np.int64)  # per obstacle: its agent's code, 0 for objects
         self._owner_codes: dict[str, int] = {"": 0}
         self._near_cache: dict[str, tuple] = {}  # agent -> (place, slots, bounds, ids, body?, built at)
-        self._kept: dict[str, _Kept] = {}  # agent -> its last guard query's obstacles
+        self._kept: dict[str, tuple] = {}  # agent -> its last guard query's (slots, obstacles)
         self._now = 0.0
 
     def tick(self, t: float) -> None:
@@ -172,14 +152,6 @@ class WorldGeometry:
             self._near_cache.clear()
             self._kept.clear()
         return self._all
-
-    def _posed(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World-to-object transforms and bounding-sphere centres of obstacles ``idx`` at the
-        scene's current poses (byte for byte those of ``Obstacles.with_poses``)."""
-        w2o = np.empty((len(idx), 4, 4))
-        centre = np.empty((len(idx), 3))
-        pose_obstacles(self.scene.poses, idx, self._all.local_centre, w2o, centre)
-        return w2o, centre
 
     def near(self, p_in_world, agent_name: str, *, known_ids=None, exclude_ids=()) -> Obstacles:
         """Obstacles within ``NEAR_M`` of ``p_in_world`` that are not ``agent_name``'s own body nor in
@@ -205,24 +177,22 @@ class WorldGeometry:
             self._near_cache[agent_name] = hit
         _, idx, bound, ids, is_body, _ = hit
         excl = np.array([check_int("exclude_ids", i) for i in exclude_ids], dtype=np.int64) if exclude_ids else _NO_IDS
-        if known_ids is not None:  # the planner's query (once per plan): the arrays' way
-            w2o, c = self._posed(idx)
-            keep = np.linalg.norm(c - p, axis=1) - bound < NEAR_M
-            for oid in excl.tolist():
-                keep &= ids != oid
-            known = known_ids if isinstance(known_ids, (set, frozenset)) else set(known_ids)
-            keep &= is_body | np.array([i in known for i in ids.tolist()], dtype=bool)
-            k = np.flatnonzero(keep)
-            return allobs.take(idx[k], w2o[k], c[k])  # the kept candidates at the current poses
-        # the guard's query (every tick of a moving arm): one kernel pass, the same bytes
         m = len(idx)
         keep_at, w2o, c = np.empty(m, dtype=np.int64), np.empty((m, 4, 4)), np.empty((m, 3))
         n = near_kept(self.scene.poses, idx, allobs.local_centre, bound, ids, excl, p, NEAR_M, keep_at, w2o, c)
+        if known_ids is not None:  # the planner's query: of those, only other bodies and known objects
+            known = known_ids if isinstance(known_ids, (set, frozenset)) else set(known_ids)
+            k = np.flatnonzero(
+                np.array([bool(is_body[r]) or int(ids[r]) in known for r in keep_at[:n].tolist()], dtype=bool)
+            )
+            return allobs.take(idx[keep_at[k]], w2o[k], c[k])
+        # the guard's query (every tick of a moving arm)
         slots = idx[keep_at[:n]]
         last = self._kept.get(agent_name)
-        if last is None or len(last.slots) != n or not np.array_equal(last.slots, slots):
-            last = self._kept[agent_name] = _Kept(slots, allobs.take(slots, w2o[:n], c[:n]))
-            return last.obstacles
+        if last is None or not np.array_equal(last[0], slots):
+            obstacles = allobs.take(slots, w2o[:n], c[:n])
+            self._kept[agent_name] = (slots, obstacles)
+            return obstacles
         # the same obstacles as this agent's last guard query (an arm moves for many ticks past the
         # same furniture): only their poses are new
-        return last.obstacles.reposed(w2o[:n], c[:n])
+        return last[1].reposed(w2o[:n], c[:n])

@@ -680,6 +680,7 @@ class World:
         if not due:
             return
         t0 = _clock()
+        percepts: list[Any]
         if self.threads == 1 or len(due) < 2:
             percepts = [a.look(t) for a in due]
         else:
@@ -694,8 +695,9 @@ class World:
 
             futures = [self._pool.submit(work, g, e) for g, e in zip(groups[1:], self._worker_eyes)]
             results = [work(groups[0], self._eyes)] + [f.result() for f in futures]
-            by_agent = {a.name: p for g, r in zip(groups, results) for a, p in zip(g, r)}
-            percepts = [by_agent[a.name] for a in due]
+            percepts = [None] * len(due)
+            for i, r in enumerate(results):
+                percepts[i::k] = r
         t1 = _clock()
         for a, p in zip(due, percepts):
             a.perceive(t, p)
